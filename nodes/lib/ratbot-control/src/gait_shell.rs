@@ -149,6 +149,42 @@ mod tests {
         );
     }
 
+    /// 60 s of trot at the node's rates and several stride frequencies, as the node steps
+    /// it (a fixed period, sometimes a missed tick): stamps strictly increase, and every
+    /// quarter boundary is published exactly once.
+    #[test]
+    fn a_minute_of_trot_has_no_duplicate_stamps() {
+        for rate in [200.0, 500.0] {
+            for f in [0.3, 0.7, 1.3, 1.7, 2.1, 2.9, 3.3, 4.1, 5.0] {
+                let mut g = GaitShell::new(RobotDescription::rat(), 1_766_000_000_123_456_789);
+                g.set_stride_frequency(f);
+                let period = 1.0 / rate;
+                let ticks = (60.0 * rate) as usize;
+                let mut last = i64::MIN;
+                let mut quarters = 0u64;
+                for i in 0..ticks {
+                    // Every 97th tick comes one period late (the loop missed one).
+                    let dt = if i % 97 == 96 { 2.0 * period } else { period };
+                    for s in g.tick(dt) {
+                        let ns = s.state.header.stamp.to_nanos();
+                        assert!(
+                            ns > last,
+                            "{rate} Hz loop, {f} Hz trot: stamp {ns} after {last} (phase {})",
+                            s.state.phase
+                        );
+                        last = ns;
+                        if (s.state.phase * 4.0).fract() == 0.0 {
+                            quarters += 1;
+                        }
+                    }
+                }
+                let s = g.state();
+                let expected = (s.stride_count as f64 * 4.0 + (s.phase * 4.0).floor()) as u64;
+                assert_eq!(quarters, expected, "{rate} Hz loop, {f} Hz trot");
+            }
+        }
+    }
+
     #[test]
     fn refuses_an_unreachable_stride_length() {
         let mut g = GaitShell::new(RobotDescription::rat(), 0);

@@ -234,10 +234,18 @@ pub fn step(
     (next, evaluate(params, &next))
 }
 
+/// How close (seconds) the end of a step must come to a quarter-stride boundary to end on
+/// it: one nanosecond, the resolution of a message stamp. Without it a step ending a
+/// rounding short of a boundary (phase 0.24999999999999) and the next one's sub-step to
+/// the boundary would be two states with the same stamp.
+pub const LANDING_TOLERANCE: f64 = 1e-9;
+
 /// Advances like [`step`], but lands exactly on every quarter-stride boundary it crosses
 /// (phase 0, 1/4, 1/2, 3/4), so that each mid-stance `t_b` and each stance switch is a
 /// sampled instant. Returns every sub-step as `(state, output, dt)`; the last one ends
-/// `dt` after `state`.
+/// `dt` after `state`. A step that ends within [`LANDING_TOLERANCE`] of a boundary (before
+/// or after it) ends on the boundary, so no two sub-steps are closer than that in time and
+/// each boundary is landed on exactly once.
 pub fn step_landing_on_quarters(
     params: &GaitParams,
     state: &GaitState,
@@ -257,12 +265,22 @@ pub fn step_landing_on_quarters(
         let quarter = (s.phase * 4.0).floor() + 1.0;
         let boundary = quarter / 4.0;
         let to_boundary = (boundary - s.phase) / f;
-        if to_boundary > remaining {
+        if to_boundary > remaining + LANDING_TOLERANCE {
             let (next, o) = step(params, &s, inputs, remaining);
             out.push((next, o, remaining));
             return out;
         }
-        let (mut next, _) = step(params, &s, inputs, to_boundary);
+        // No sub-step shorter than the tolerance: a boundary a rounding ahead (after a
+        // frequency change) is landed on one tolerance later, and a boundary within the
+        // tolerance of the step's end ends the step (time stays exact; the phase moves by
+        // at most `f * LANDING_TOLERANCE` to land).
+        let sub = to_boundary.max(LANDING_TOLERANCE);
+        let sub = if sub >= remaining - LANDING_TOLERANCE {
+            remaining
+        } else {
+            sub
+        };
+        let (mut next, _) = step(params, &s, inputs, sub);
         // Land exactly: the integrated phase may miss the boundary by a rounding.
         if quarter >= 4.0 {
             next.stride_count = s.stride_count + 1;
@@ -271,11 +289,11 @@ pub fn step_landing_on_quarters(
             next.stride_count = s.stride_count;
             next.phase = boundary;
         }
-        out.push((next, evaluate(params, &next), to_boundary));
-        remaining -= to_boundary;
+        out.push((next, evaluate(params, &next), sub));
+        remaining -= sub;
         s = next;
-        // A sub-nanosecond rest is rounding, not time.
-        if remaining <= 1e-12 {
+        // What is left is either nothing or more than the tolerance (see `sub`).
+        if remaining <= 0.0 {
             return out;
         }
     }
@@ -424,6 +442,36 @@ mod tests {
             .collect();
         assert_eq!(landed, expected);
         assert!((s.unwrapped_phase() - 7.3 * 1.7).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_step_ending_a_rounding_short_of_a_boundary_lands_on_it() {
+        let p = params();
+        let inputs = GaitInputs {
+            stride_frequency: 1.3,
+        };
+        // Just short of and just past the end of the step.
+        for miss in [-1e-14, 1e-14, -5e-10, 5e-10] {
+            let mut s = GaitState::at_phase(0.2);
+            let dt = 0.05 / 1.3 + miss;
+            let steps = step_landing_on_quarters(&p, &s, &inputs, dt);
+            assert_eq!(steps.len(), 1, "miss {miss}: one sub-step, ending on 1/4");
+            assert_eq!(steps[0].0.phase, 0.25);
+            assert_eq!(steps[0].2, dt, "time stays exact");
+            s = steps[0].0;
+            // The next step does not land on 1/4 again.
+            let next = step_landing_on_quarters(&p, &s, &inputs, 0.005);
+            assert_eq!(next.len(), 1);
+            assert!(next[0].0.phase > 0.25);
+        }
+        // A boundary a rounding ahead at the start is landed on one tolerance later.
+        let mut s = GaitState::at_phase(0.25 - 1e-15);
+        s.time = 1.0;
+        let steps = step_landing_on_quarters(&p, &s, &inputs, 0.005);
+        assert_eq!(steps.len(), 2);
+        assert_eq!(steps[0].0.phase, 0.25);
+        assert_eq!(steps[0].2, LANDING_TOLERANCE);
+        assert!((steps.iter().map(|x| x.2).sum::<f64>() - 0.005).abs() < 1e-15);
     }
 
     #[test]
