@@ -17,10 +17,14 @@ if ! python3 -c "import cyclonedds, dynamixel_sdk, mcap, mcap_ros2, rosbags, yam
 fi
 # The namespace has no network: download every crate the build and tests need first.
 cargo fetch --locked
+# The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
+# wheel) and the cargo features that build the twin with it.
+launch-scripts/fetch-mujoco.sh
+export RATBOT_TWIN_FEATURES="ratbot-twin/mujoco"
 exec launch-scripts/netns-run sh -c '
   set -eu
-  cargo build --workspace --bins --locked
-  cargo test --workspace --locked --no-fail-fast "$@"
+  cargo build --workspace --bins --locked --features "$RATBOT_TWIN_FEATURES"
+  cargo test --workspace --locked --no-fail-fast --features "$RATBOT_TWIN_FEATURES" "$@"
   for check in tests/interop/run.sh nodes/ratbot-servo-emulator/tests/vendor_sdk/run.sh tests/interop/check_bags.sh; do
     if [ -x "$check" ]; then
       echo "== $check"

@@ -35,6 +35,10 @@ pub struct RobotDescription {
     pub legs: LegsConfig,
     pub gait: GaitConfig,
     pub spine: SpineConfig,
+    /// The MuJoCo twin's physical parameters (masses, servos, spine stiffness, contact),
+    /// read and checked by `ratbot-twin`; the kinematic model does not use them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twin: Option<toml::Table>,
 }
 
 /// The paper's constants of the robot (Fig. 3), in its frame.

@@ -1,0 +1,228 @@
+//! Gait + spine controller + the MuJoCo twin stepped together in one process, through the
+//! same step functions as `ratbot_sim::closed_loop` (and the gait, spine and mock nodes):
+//! only the body differs.
+
+use ratbot_core::gait::{self, GaitInputs, GaitParams, GaitState};
+use ratbot_core::spine::{self, ControllerKind, SpineInputs, SpineState};
+use ratbot_core::{RobotDescription, balance_targets};
+use ratbot_sim::closed_loop::{ClosedLoopError, RunSpec, Sample};
+use ratbot_sim::joints::{JOINT_COUNT, joint_vector};
+use ratbot_sim::metrics::{HalfStrideMetrics, Summary};
+use ratbot_sim::params::SimParams;
+use ratbot_sim::{Faults, SimInputs};
+
+use crate::body::{Twin, TwinExtra};
+use crate::config::TwinError;
+
+#[derive(Debug, thiserror::Error)]
+pub enum TwinLoopError {
+    #[error(transparent)]
+    Loop(#[from] ClosedLoopError),
+    #[error(transparent)]
+    Twin(#[from] TwinError),
+}
+
+/// One step of the twin's closed loop.
+#[derive(Debug, Clone, Copy)]
+pub struct TwinSample {
+    pub sample: Sample,
+    pub extra: TwinExtra,
+}
+
+pub struct TwinLoop {
+    pub robot: RobotDescription,
+    pub gait_params: GaitParams,
+    pub gait: GaitState,
+    pub spine_inputs: SpineInputs,
+    pub spine: SpineState,
+    pub twin: Twin,
+    pub stride_frequency: f64,
+    pub faults: Faults,
+}
+
+fn ik((leg, source): (ratbot_core::gait::Leg, ratbot_core::leg::IkError)) -> ClosedLoopError {
+    ClosedLoopError::Ik {
+        leg: leg.name(),
+        source,
+    }
+}
+
+impl TwinLoop {
+    pub fn new(
+        robot: &RobotDescription,
+        params: &SimParams,
+        controller: ControllerKind,
+        stride_frequency: f64,
+        seed: u64,
+    ) -> Result<Self, TwinLoopError> {
+        if !(stride_frequency.is_finite() && stride_frequency >= 0.0) {
+            return Err(ClosedLoopError::Frequency(stride_frequency).into());
+        }
+        let gait_params = GaitParams::from_robot(robot);
+        let (l_f, l_h) = gait_params.mid_stance_offsets();
+        let targets = balance_targets(&robot.geometry(), l_f, l_h, robot.spine.alpha)
+            .map_err(ClosedLoopError::from)?;
+        let spine_inputs = SpineInputs {
+            controller,
+            gait_phase: 0.0,
+            amplitude: robot.spine.alpha,
+            phi: robot.spine.phi,
+            amplitude_rate: robot.spine.amplitude_rate,
+            balance_flexion: [targets[0].r_tb, targets[1].r_tb],
+        };
+        let mut gait = GaitState::at_phase(0.0);
+        gait.stride_frequency = stride_frequency;
+        let spine = SpineState::new(&spine_inputs);
+        let legs = gait::joint_targets(robot, &gait_params, &gait::evaluate(&gait_params, &gait))
+            .map_err(ik)?;
+        let r0 = spine::step(&spine, &spine_inputs, 0.0).1.flexion;
+        let twin = Twin::new(
+            robot,
+            &params.imu,
+            &params.initial,
+            &joint_vector(&legs, r0),
+            seed,
+        )?;
+        Ok(TwinLoop {
+            robot: robot.clone(),
+            gait_params,
+            gait,
+            spine_inputs,
+            spine,
+            twin,
+            stride_frequency,
+            faults: Faults::default(),
+        })
+    }
+
+    /// Gait, then spine (on the gait's new phase), then the twin with their targets.
+    pub fn step(&mut self, dt: f64) -> Result<TwinSample, ClosedLoopError> {
+        let (g, out) = gait::step(
+            &self.gait_params,
+            &self.gait,
+            &GaitInputs {
+                stride_frequency: self.stride_frequency,
+            },
+            dt,
+        );
+        self.gait = g;
+        let legs = gait::joint_targets(&self.robot, &self.gait_params, &out).map_err(ik)?;
+        self.spine_inputs.gait_phase = g.unwrapped_phase();
+        let (s, spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
+        self.spine = s;
+        let [lo, hi] = self.robot.spine.limits;
+        let targets: [f64; JOINT_COUNT] = joint_vector(&legs, spine_out.flexion.clamp(lo, hi));
+        let (sim, extra) = self.twin.step(
+            &SimInputs {
+                targets,
+                faults: self.faults,
+            },
+            dt,
+        );
+        Ok(TwinSample {
+            sample: Sample {
+                gait_phase: g.unwrapped_phase(),
+                targets,
+                spine: spine_out,
+                sim,
+            },
+            extra,
+        })
+    }
+}
+
+/// A twin run's metrics: the reduced model's, plus what contacts and falls give.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwinRunResult {
+    pub summary: Summary,
+    pub rate_limited_steps: usize,
+    /// Mean forward speed of the trunk over the measured part of the run, m/s.
+    pub mean_speed: f64,
+    /// Fraction of the measured steps each foot touched the floor (`Leg::ALL` order).
+    pub stance_duty: [f64; 4],
+    /// The trunk touched the floor or tipped past `twin.fall_tilt`.
+    pub fell: bool,
+    /// Time of the first fall, s.
+    pub fall_time: Option<f64>,
+    /// MuJoCo reported an unstable step at least once.
+    pub unstable: bool,
+}
+
+/// Runs one spec to the end, handing every sample to `observe`. Measurement (speed,
+/// duty) starts with the half stride where the roll metrics start.
+pub fn run(
+    robot: &RobotDescription,
+    params: &SimParams,
+    fall_tilt: f64,
+    spec: &RunSpec,
+    mut observe: impl FnMut(&TwinSample),
+) -> Result<TwinRunResult, TwinLoopError> {
+    let mut cl = TwinLoop::new(
+        robot,
+        params,
+        spec.controller,
+        spec.stride_frequency,
+        spec.seed,
+    )?;
+    let mut metrics = HalfStrideMetrics::new(spec.settle_half_strides);
+    let steps = (spec.duration / spec.dt).round() as usize;
+    let settle_phase = spec.settle_half_strides as f64 / 2.0;
+    let mut rate_limited_steps = 0;
+    let mut measured = 0usize;
+    let mut down = [0usize; 4];
+    let mut start: Option<(f64, f64)> = None;
+    let mut last = (0.0, 0.0);
+    let mut fall_time = None;
+    let mut unstable = false;
+    for _ in 0..steps {
+        let s = cl.step(spec.dt)?;
+        let sim = &s.sample.sim;
+        let (roll, pitch) = sim.imu.roll_pitch();
+        metrics.push(
+            s.sample.gait_phase,
+            roll,
+            pitch,
+            sim.truth.dis,
+            s.sample.spine.saturated,
+        );
+        if sim.rate_limited.iter().any(|&r| r) {
+            rate_limited_steps += 1;
+        }
+        let tipped = sim.truth.roll.abs() > fall_tilt || sim.truth.pitch.abs() > fall_tilt;
+        if fall_time.is_none() && (tipped || s.extra.body_contact) {
+            fall_time = Some(sim.time);
+        }
+        unstable |= s.extra.unstable;
+        if s.sample.gait_phase >= settle_phase {
+            if start.is_none() {
+                start = Some((sim.time, sim.truth.x));
+            }
+            measured += 1;
+            for (k, c) in s.extra.contacts.iter().enumerate() {
+                down[k] += usize::from(*c);
+            }
+            last = (sim.time, sim.truth.x);
+        }
+        observe(&s);
+    }
+    let mean_speed = match start {
+        Some((t0, x0)) if last.0 > t0 => (last.1 - x0) / (last.0 - t0),
+        _ => 0.0,
+    };
+    let stance_duty = down.map(|d| {
+        if measured > 0 {
+            d as f64 / measured as f64
+        } else {
+            0.0
+        }
+    });
+    Ok(TwinRunResult {
+        summary: metrics.summary(),
+        rate_limited_steps,
+        mean_speed,
+        stance_duty,
+        fell: fall_time.is_some(),
+        fall_time,
+        unstable,
+    })
+}
