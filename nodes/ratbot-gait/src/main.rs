@@ -12,7 +12,7 @@ use ratbot_core::RobotDescription;
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Rate, Shutdown, Status, TickLog,
+    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Rate, Shutdown, Status, Throttle, TickLog,
     init_logging, names::split_ros_args, qos,
 };
 
@@ -95,7 +95,11 @@ async fn main() -> Result<()> {
     let mut changes = node.params().subscribe();
     let state_pub = node.publisher::<GaitState>("/gait/state", qos::reliable())?;
     let joints_pub = node.publisher::<JointState>("/joint_commands", qos::reliable())?;
-    let commands = node.subscription::<GaitCommand>("/gait/command", qos::reliable())?;
+    let commands = node.subscription_limited::<GaitCommand>(
+        "/gait/command",
+        qos::reliable(),
+        ratbot_control::sizes::MAX_COMMAND_BYTES,
+    )?;
     let diag = node.diagnostics()?;
     let shutdown = Shutdown::on_signals()?;
     let mut rate = Rate::new(cli.rate);
@@ -106,6 +110,10 @@ async fn main() -> Result<()> {
     let mut tick_log = cli.timing_log.as_deref().map(TickLog::create).transpose()?;
     let period = rate.period().as_secs_f64();
     let mut refused = 0u64;
+    let mut commanded = 0u64;
+    let mut change_log = Throttle::per_second();
+    let mut refusal_log = Throttle::new(Duration::from_millis(200));
+    let mut pending_refusal: Option<command::CommandRefusal> = None;
     let mut last_diag = std::time::Instant::now();
     tracing::info!(
         rate = cli.rate,
@@ -117,11 +125,14 @@ async fn main() -> Result<()> {
         tokio::select! {
             _ = shutdown.wait() => break,
             Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
-                ("stride_frequency", ParameterValue::Double(f)) => {
+                // A command's own parameter update comes back here: already in effect.
+                ("stride_frequency", ParameterValue::Double(f)) if *f != gait.stride_frequency() => {
                     gait.set_stride_frequency(*f);
-                    tracing::info!(stride_frequency = f, "stride frequency set by parameter");
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(stride_frequency = f, changes_not_logged = held, "stride frequency set by parameter");
+                    }
                 }
-                ("stride_length", ParameterValue::Double(l)) => {
+                ("stride_length", ParameterValue::Double(l)) if *l != gait.stride_length() => {
                     if let Err(e) = gait.set_stride_length(*l) {
                         tracing::error!("stride_length {l} refused: {e}");
                     }
@@ -129,9 +140,12 @@ async fn main() -> Result<()> {
                 _ => {}
             },
             (cmd, _) = commands.recv() => match command::validate(&cmd, &limits) {
+                // The same command again changes nothing: no parameter set, no event, no log.
+                Ok(valid) if valid.stride_frequency == gait.stride_frequency() => {}
                 Ok(valid) => {
-                    if valid.stride_frequency != gait.stride_frequency() {
-                        tracing::info!(stride_frequency = valid.stride_frequency, "stride frequency commanded");
+                    commanded += 1;
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(stride_frequency = valid.stride_frequency, changes_not_logged = held, "stride frequency commanded");
                     }
                     gait.set_stride_frequency(valid.stride_frequency);
                     // Keep `ros2 param get` truthful.
@@ -139,11 +153,11 @@ async fn main() -> Result<()> {
                 }
                 Err(e) => {
                     refused += 1;
-                    tracing::error!(field = e.field(), "gait command refused: {e}; keeping {} Hz", gait.stride_frequency());
-                    let _ = diag.publish([Status::error("command", &format!("refused: {e}"))
-                        .kv("field", e.field())
-                        .kv("refused_total", refused)
-                        .kv("stride_frequency_in_effect", gait.stride_frequency())]);
+                    // At most 5 a second; one held back goes out with the next status.
+                    pending_refusal = Some(e);
+                    if let Some(held) = refusal_log.ready() {
+                        report_refusal(&diag, &mut pending_refusal, refused, held, gait.stride_frequency());
+                    }
                 }
             },
             tick = rate.tick() => {
@@ -160,6 +174,10 @@ async fn main() -> Result<()> {
                 }
                 if last_diag.elapsed() >= Duration::from_secs(1) {
                     last_diag = std::time::Instant::now();
+                    if pending_refusal.is_some() {
+                        let held = refusal_log.ready().unwrap_or(0);
+                        report_refusal(&diag, &mut pending_refusal, refused, held, gait.stride_frequency());
+                    }
                     let stats = rate.stats();
                     let s = gait.state();
                     let _ = diag.publish([Status::ok("gait", "running")
@@ -168,7 +186,10 @@ async fn main() -> Result<()> {
                         .kv("phase", format!("{:.3}", s.phase))
                         .kv("missed_ticks", stats.missed)
                         .kv("max_late_us", stats.max_late.as_micros())
-                        .kv("refused_commands", refused)]);
+                        .kv("frequency_changes_commanded", commanded)
+                        .kv("refused_commands", refused)
+                        .kv("dropped_command_samples", commands.bad_samples())
+                        .kv("oversized_command_samples", commands.oversized_samples())]);
                 }
             }
         }
@@ -180,6 +201,26 @@ async fn main() -> Result<()> {
     drop((state_pub, joints_pub, commands, diag));
     node.close().await;
     Ok(())
+}
+
+/// Logs and publishes the refusal waiting in `pending` (if any), then clears it.
+fn report_refusal(
+    diag: &ratbot_node::Diagnostics,
+    pending: &mut Option<command::CommandRefusal>,
+    refused: u64,
+    held: u64,
+    in_effect: f64,
+) {
+    let Some(e) = pending.take() else { return };
+    tracing::error!(
+        field = e.field(),
+        refusals_not_logged = held,
+        "gait command refused: {e}; keeping {in_effect} Hz"
+    );
+    let _ = diag.publish([Status::error("command", &format!("refused: {e}"))
+        .kv("field", e.field())
+        .kv("refused_total", refused)
+        .kv("stride_frequency_in_effect", in_effect)]);
 }
 
 /// Wall-clock nanoseconds at monotonic instant `at` (in the past), or `fallback`.

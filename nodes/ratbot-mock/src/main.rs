@@ -20,8 +20,8 @@ use ratbot_node::ratbot_msgs::{
     builtin_interfaces::Time, nav_msgs::Odometry, sensor_msgs::Imu, sensor_msgs::JointState,
 };
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, Rate, Shutdown, Status, init_logging, names::split_ros_args,
-    qos,
+    NodeArgs, NodeBuilder, ParamDecl, Rate, Shutdown, Status, Throttle, bounded, init_logging,
+    names::split_ros_args, qos,
 };
 use ratbot_sim::{SimInputs, SimModel, SimParams, SimState, joint_vector};
 
@@ -69,6 +69,10 @@ struct Cli {
     #[arg(long, default_value_t = 0.0)]
     fault_noise_at: f64,
 }
+
+/// Largest `/joint_commands` sample taken (serialized CDR bytes); larger ones are refused
+/// before decoding. The gait and spine send about 400 bytes.
+const MAX_JOINT_COMMAND_BYTES: usize = 8192;
 
 /// At most this many simulation steps are caught up in one tick after an overrun; beyond
 /// it the simulation falls behind the wall clock (and says so in diagnostics).
@@ -132,7 +136,11 @@ async fn main() -> Result<()> {
         .param(ParamDecl::double("speed", cli.speed).read_only())
         .param(ParamDecl::integer("seed", cli.seed as i64).read_only())
         .build()?;
-    let commands = node.subscription::<JointState>("/joint_commands", qos::reliable())?;
+    let commands = node.subscription_limited::<JointState>(
+        "/joint_commands",
+        qos::reliable(),
+        MAX_JOINT_COMMAND_BYTES,
+    )?;
     let joints_pub = node.publisher::<JointState>("/joint_states", qos::reliable())?;
     let imu_pub = node.publisher::<Imu>("/imu/data", qos::sensor_data())?;
     let odom_pub = node.publisher::<Odometry>("/sim/odom", qos::sensor_data())?;
@@ -148,7 +156,7 @@ async fn main() -> Result<()> {
     let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
     let mut refused_total = 0u64;
     let mut commands_total = 0u64;
-    let mut last_refusal_diag: Option<Instant> = None;
+    let mut refusal_log = Throttle::new(Duration::from_millis(200));
     let mut imu_withheld = 0u64;
     let mut behind = 0u64;
     let mut last_diag = Instant::now();
@@ -173,14 +181,15 @@ async fn main() -> Result<()> {
                         continue;
                     }
                     refused_total += refused.len() as u64;
-                    let text: Vec<String> = refused.iter().map(|r| r.to_string()).collect();
-                    tracing::error!("joint command partly refused: {}", text.join("; "));
-                    // One diagnostic at most every 200 ms; the counter says how many.
-                    if last_refusal_diag.is_none_or(|t| t.elapsed() >= Duration::from_millis(200)) {
-                        last_refusal_diag = Some(Instant::now());
-                        let joints: Vec<&str> = refused.iter().map(|r| r.joint()).collect();
-                        let _ = diag.publish([Status::error("joint_commands", &format!("refused: {}", text.join("; ")))
-                            .kv("joints", joints.join(","))
+                    // One line and one diagnostic at most every 200 ms, each a summary of
+                    // bounded size (a count, the first few names, the first reason) however
+                    // many joints the message names; the counters say how many.
+                    if let Some(held) = refusal_log.ready() {
+                        let joints = bounded::summarize(refused.iter().map(|r| r.joint()));
+                        let first = bounded::truncate(&refused[0].to_string(), bounded::MAX_REASON_BYTES);
+                        tracing::error!(message_joints = msg.name.len(), messages_not_logged = held, "joint command partly refused: {joints}; first: {first}");
+                        let _ = diag.publish([Status::error("joint_commands", &format!("refused {} of {} joints; first: {first}", refused.len(), msg.name.len()))
+                            .kv("joints", joints)
                             .kv("refused_total", refused_total)]);
                     }
                 }
@@ -212,6 +221,8 @@ async fn main() -> Result<()> {
                         .kv("sim_time", format!("{:.3}", out.time))
                         .kv("commands", commands_total)
                         .kv("refused_joints_total", refused_total)
+                        .kv("dropped_command_samples", commands.bad_samples())
+                        .kv("oversized_command_samples", commands.oversized_samples())
                         .kv("missed_ticks", stats.missed)
                         .kv("steps_behind_wall_clock", behind)];
                     if !active.is_empty() {

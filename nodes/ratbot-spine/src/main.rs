@@ -9,11 +9,12 @@ use anyhow::Result;
 use clap::Parser;
 use ratbot_control::SpineShell;
 use ratbot_control::command::{self, CommandLimits};
+use ratbot_control::sizes;
 use ratbot_core::{ControllerKind, RobotDescription};
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState, SpineState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Shutdown, Status, init_logging,
+    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Shutdown, Status, Throttle, init_logging,
     names::split_ros_args, qos,
 };
 
@@ -34,27 +35,6 @@ struct Cli {
     /// Highest stride frequency a command may ask for, Hz (commands above are refused).
     #[arg(long, default_value_t = CommandLimits::DEFAULT_MAX_STRIDE_FREQUENCY)]
     max_stride_frequency: f64,
-}
-
-/// Logs at most once per interval, counting what it held back.
-struct Throttle {
-    last: Option<Instant>,
-    held: u64,
-}
-
-impl Throttle {
-    fn ready(&mut self) -> Option<u64> {
-        let due = self
-            .last
-            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
-        if due {
-            self.last = Some(Instant::now());
-            Some(std::mem::take(&mut self.held))
-        } else {
-            self.held += 1;
-            None
-        }
-    }
 }
 
 #[tokio::main(flavor = "current_thread")]
@@ -94,19 +74,25 @@ async fn main() -> Result<()> {
     let mut changes = node.params().subscribe();
     let state_pub = node.publisher::<SpineState>("/spine/state", qos::reliable())?;
     let joint_pub = node.publisher::<JointState>("/joint_commands", qos::reliable())?;
-    let gait_states = node.subscription::<GaitState>("/gait/state", qos::reliable())?;
-    let commands = node.subscription::<GaitCommand>("/gait/command", qos::reliable())?;
+    let gait_states = node.subscription_limited::<GaitState>(
+        "/gait/state",
+        qos::reliable(),
+        sizes::MAX_GAIT_STATE_BYTES,
+    )?;
+    let commands = node.subscription_limited::<GaitCommand>(
+        "/gait/command",
+        qos::reliable(),
+        sizes::MAX_COMMAND_BYTES,
+    )?;
     let diag = node.diagnostics()?;
     let shutdown = Shutdown::on_signals()?;
     let mut refused = 0u64;
-    let mut bad_states = Throttle {
-        last: None,
-        held: 0,
-    };
-    let mut solve_errors = Throttle {
-        last: None,
-        held: 0,
-    };
+    let mut commanded = 0u64;
+    let mut bad_states = Throttle::per_second();
+    let mut solve_errors = Throttle::per_second();
+    let mut change_log = Throttle::per_second();
+    let mut refusal_log = Throttle::new(Duration::from_millis(200));
+    let mut pending_refusal: Option<command::CommandRefusal> = None;
     let mut last_diag = Instant::now();
     tracing::info!(
         controller = cli.controller.name(),
@@ -117,23 +103,33 @@ async fn main() -> Result<()> {
     loop {
         tokio::select! {
             _ = shutdown.wait() => break,
+            // A command's own parameter updates come back here: already in effect, silent.
             Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
                 ("controller", ParameterValue::String(s)) => {
-                    if let Ok(c) = s.parse() {
+                    if let Ok(c) = s.parse()
+                        && c != spine.controller()
+                    {
                         spine.set_controller(c);
-                        tracing::info!(controller = s.as_str(), "controller set by parameter");
+                        if let Some(held) = change_log.ready() {
+                            tracing::info!(controller = s.as_str(), changes_not_logged = held, "controller set by parameter");
+                        }
                     }
                 }
-                ("spine_amplitude", ParameterValue::Double(a)) => {
+                ("spine_amplitude", ParameterValue::Double(a)) if *a != spine.amplitude() => {
                     spine.set_amplitude(*a);
-                    tracing::info!(amplitude = a, "amplitude set by parameter");
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(amplitude = a, changes_not_logged = held, "amplitude set by parameter");
+                    }
                 }
                 _ => {}
             },
             (cmd, _) = commands.recv() => match command::validate(&cmd, &limits) {
+                // The same command again changes nothing: no parameter set, no event, no log.
+                Ok(valid) if (valid.controller, valid.amplitude) == (spine.controller(), spine.amplitude()) => {}
                 Ok(valid) => {
-                    if (valid.controller, valid.amplitude) != (spine.controller(), spine.amplitude()) {
-                        tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, "spine commanded");
+                    commanded += 1;
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, changes_not_logged = held, "spine commanded");
                     }
                     spine.apply(&valid);
                     let _ = node.set_param("controller", ParameterValue::String(valid.controller.name().into()));
@@ -141,11 +137,11 @@ async fn main() -> Result<()> {
                 }
                 Err(e) => {
                     refused += 1;
-                    tracing::error!(field = e.field(), "gait command refused: {e}; keeping {} at {} rad", spine.controller().name(), spine.amplitude());
-                    let _ = diag.publish([Status::error("command", &format!("refused: {e}"))
-                        .kv("field", e.field())
-                        .kv("refused_total", refused)
-                        .kv("controller_in_effect", spine.controller().name())]);
+                    // At most 5 a second; one held back goes out with the next status.
+                    pending_refusal = Some(e);
+                    if let Some(held) = refusal_log.ready() {
+                        report_refusal(&diag, &mut pending_refusal, refused, held, &spine);
+                    }
                 }
             },
             (gs, _) = gait_states.recv() => match spine.on_gait_state(&gs) {
@@ -174,16 +170,45 @@ async fn main() -> Result<()> {
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
+            if pending_refusal.is_some() {
+                let held = refusal_log.ready().unwrap_or(0);
+                report_refusal(&diag, &mut pending_refusal, refused, held, &spine);
+            }
             let _ = diag.publish([Status::ok("spine", "running")
                 .kv("controller", spine.controller().name())
                 .kv("amplitude", spine.amplitude())
+                .kv("changes_commanded", commanded)
                 .kv("refused_commands", refused)
                 .kv("undecodable_gait_states", gait_states.bad_samples())
-                .kv("undecodable_commands", commands.bad_samples())]);
+                .kv("undecodable_commands", commands.bad_samples())
+                .kv("oversized_gait_states", gait_states.oversized_samples())
+                .kv("oversized_commands", commands.oversized_samples())]);
         }
     }
     tracing::info!("spine stopped");
     drop((state_pub, joint_pub, gait_states, commands, diag));
     node.close().await;
     Ok(())
+}
+
+/// Logs and publishes the refusal waiting in `pending` (if any), then clears it.
+fn report_refusal(
+    diag: &ratbot_node::Diagnostics,
+    pending: &mut Option<command::CommandRefusal>,
+    refused: u64,
+    held: u64,
+    spine: &SpineShell,
+) {
+    let Some(e) = pending.take() else { return };
+    tracing::error!(
+        field = e.field(),
+        refusals_not_logged = held,
+        "gait command refused: {e}; keeping {} at {} rad",
+        spine.controller().name(),
+        spine.amplitude()
+    );
+    let _ = diag.publish([Status::error("command", &format!("refused: {e}"))
+        .kv("field", e.field())
+        .kv("refused_total", refused)
+        .kv("controller_in_effect", spine.controller().name())]);
 }

@@ -6,6 +6,7 @@
 pub mod command;
 pub mod gait_shell;
 pub mod joints;
+pub mod sizes;
 pub mod spine_shell;
 pub mod stamp;
 

@@ -6,10 +6,23 @@ use ratbot_msgs::{
     std_msgs::Header,
 };
 
-use crate::{error::Result, pubsub::TypedPublisher};
+use crate::{bounded::truncate, error::Result, pubsub::TypedPublisher};
 
 /// The ROS topic diagnostics go to (what `rqt_robot_monitor` / Foxglove read).
 pub const TOPIC: &str = "/diagnostics";
+
+/// At most this many statuses go in one `DiagnosticArray` (the rest are dropped).
+pub const MAX_STATUSES: usize = 8;
+/// At most this many key/values per status (the rest are dropped, and a `dropped_values`
+/// value says how many).
+pub const MAX_VALUES: usize = 16;
+/// Longest status message, bytes (cut with a note of the length).
+pub const MAX_MESSAGE_BYTES: usize = 512;
+/// Longest status name, hardware id, key or value, bytes.
+pub const MAX_FIELD_BYTES: usize = 128;
+/// What the limits above add up to: no `/diagnostics` message of ours serializes to more
+/// (checked by a test with every field at its limit).
+pub const MAX_ARRAY_BYTES: usize = 48 * 1024;
 
 /// Severity of a status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -98,35 +111,96 @@ impl Diagnostics {
         self.hardware_id = id.to_string();
         self
     }
-    /// Builds the message for these statuses (stamped now).
+    /// Builds the message for these statuses (stamped now), each field cut to the limits
+    /// above, so the message is at most [`MAX_ARRAY_BYTES`] whatever the statuses hold.
     pub fn message(&self, statuses: impl IntoIterator<Item = Status>) -> DiagnosticArray {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-            .unwrap_or(0);
-        DiagnosticArray {
-            header: Header {
-                stamp: Time::from_nanos(now),
-                frame_id: String::new(),
-            },
-            status: statuses
-                .into_iter()
-                .map(|s| DiagnosticStatus {
-                    level: s.level.as_byte(),
-                    name: format!("{}: {}", self.node_name, s.thing),
-                    message: s.message,
-                    hardware_id: self.hardware_id.clone(),
-                    values: s
-                        .values
-                        .into_iter()
-                        .map(|(key, value)| KeyValue { key, value })
-                        .collect(),
-                })
-                .collect(),
-        }
+        bounded_array(&self.node_name, &self.hardware_id, statuses)
     }
     /// Publishes these statuses as one `DiagnosticArray`.
     pub fn publish(&self, statuses: impl IntoIterator<Item = Status>) -> Result<()> {
         self.publisher.publish(self.message(statuses))
+    }
+}
+
+/// The `DiagnosticArray` of `statuses` (stamped now) under the size limits above.
+fn bounded_array(
+    node_name: &str,
+    hardware_id: &str,
+    statuses: impl IntoIterator<Item = Status>,
+) -> DiagnosticArray {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+        .unwrap_or(0);
+    DiagnosticArray {
+        header: Header {
+            stamp: Time::from_nanos(now),
+            frame_id: String::new(),
+        },
+        status: statuses
+            .into_iter()
+            .take(MAX_STATUSES)
+            .map(|s| {
+                let dropped = s.values.len().saturating_sub(MAX_VALUES);
+                let mut values: Vec<KeyValue> = s
+                    .values
+                    .into_iter()
+                    .take(if dropped > 0 {
+                        MAX_VALUES - 1
+                    } else {
+                        MAX_VALUES
+                    })
+                    .map(|(key, value)| KeyValue {
+                        key: truncate(&key, MAX_FIELD_BYTES),
+                        value: truncate(&value, MAX_FIELD_BYTES),
+                    })
+                    .collect();
+                if dropped > 0 {
+                    values.push(KeyValue {
+                        key: "dropped_values".into(),
+                        value: (dropped + 1).to_string(),
+                    });
+                }
+                DiagnosticStatus {
+                    level: s.level.as_byte(),
+                    name: truncate(&format!("{}: {}", node_name, s.thing), MAX_FIELD_BYTES),
+                    message: truncate(&s.message, MAX_MESSAGE_BYTES),
+                    hardware_id: truncate(hardware_id, MAX_FIELD_BYTES),
+                    values,
+                }
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_status_array_stays_under_its_stated_size() {
+        let huge = "x".repeat(1_000_000);
+        let status = || {
+            let mut s = Status::error(&huge, &huge);
+            for i in 0..1000 {
+                s = s.kv(&format!("{i}{huge}"), &huge);
+            }
+            s
+        };
+        let a = bounded_array(&huge, &huge, (0..100).map(|_| status()));
+        assert_eq!(a.status.len(), MAX_STATUSES);
+        assert_eq!(a.status[0].values.len(), MAX_VALUES);
+        assert_eq!(a.status[0].values[MAX_VALUES - 1].key, "dropped_values");
+        assert_eq!(a.status[0].values[MAX_VALUES - 1].value, "985");
+        let n = ratbot_msgs::cdr::to_cdr(&a).expect("serializes").len();
+        assert!(n <= MAX_ARRAY_BYTES, "{n} bytes");
+        assert!(
+            n > MAX_ARRAY_BYTES / 2,
+            "the stated bound is close: {n} bytes"
+        );
+        // An ordinary status is untouched.
+        let a = bounded_array("gait", "", [Status::ok("gait", "running").kv("phase", 0.5)]);
+        assert_eq!(a.status[0].name, "gait: gait");
+        assert_eq!(a.status[0].values[0].value, "0.5");
     }
 }

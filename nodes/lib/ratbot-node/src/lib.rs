@@ -1,5 +1,6 @@
 //! ratbot node runtime: what every ratbot process shares to be a well-behaved ROS 2 node.
 //!
+//! - [`bounded`]: size bounds on log lines, statuses and summaries of bad input.
 //! - [`context`]: DDS participant with `ROS_DOMAIN_ID` and interface restriction.
 //! - [`names`]: node names/namespaces, `--ros-args -r __node:=/__ns:=`, topic -> DDS names.
 //! - [`qos`]: presets matching `ros2 topic pub/echo` and sensor data.
@@ -13,6 +14,7 @@
 //! - [`realtime`]: `SCHED_FIFO` for a node's threads (`--rt-priority`).
 //! - [`testing`]: guard for tests that need the private network namespace.
 
+pub mod bounded;
 pub mod context;
 pub mod diagnostics;
 pub mod error;
@@ -28,6 +30,7 @@ pub mod shutdown;
 pub mod testing;
 mod timerfd;
 
+pub use bounded::Throttle;
 pub use context::DdsConfig;
 pub use diagnostics::{Diagnostics, Status};
 pub use error::{NodeError, Result};

@@ -14,7 +14,7 @@ use crate::{
     error::{NodeError, Result},
     names::{NodeArgs, remap_topic, topic_name},
     params::{ParamDecl, Params},
-    pubsub::{TypedPublisher, TypedSubscription},
+    pubsub::{DEFAULT_MAX_SAMPLE_BYTES, LimitedAdapter, TypedPublisher, TypedSubscription},
     realtime, rosout,
 };
 
@@ -96,6 +96,8 @@ pub struct RatNode {
     // Field order matters: the node must drop (and stop its spinner) before the context.
     // `None` only inside `close`, which consumes the RatNode.
     node: Option<Node>,
+    // The DDS subscriber of the node's (size-limited) subscriptions.
+    subscriber: Option<rustdds::Subscriber>,
     context: Context,
     params: Params,
     fqn: String,
@@ -128,6 +130,7 @@ impl RatNode {
         tracing::debug!(node = %fqn, domain = context.domain_id(), "node started");
         Ok(Self {
             node: Some(node),
+            subscriber: None,
             context,
             params,
             fqn,
@@ -151,19 +154,48 @@ impl RatNode {
         Ok(TypedPublisher::new(p, topic))
     }
 
-    /// Creates a subscription with an explicit ROS type name (`pkg`, `Type`).
+    /// Creates a subscription with an explicit ROS type name (`pkg`, `Type`), taking
+    /// samples up to [`DEFAULT_MAX_SAMPLE_BYTES`].
     pub fn subscription_typed<M: DeserializeOwned + 'static>(
         &mut self,
         topic: &str,
         type_name: MessageTypeName,
         qos: QosProfile,
     ) -> Result<TypedSubscription<M>> {
+        self.subscription_typed_limited(topic, type_name, qos, DEFAULT_MAX_SAMPLE_BYTES)
+    }
+
+    /// Like [`Self::subscription_typed`], refusing (before decoding) every sample whose
+    /// serialized CDR is over `max_sample_bytes`.
+    pub fn subscription_typed_limited<M: DeserializeOwned + 'static>(
+        &mut self,
+        topic: &str,
+        type_name: MessageTypeName,
+        qos: QosProfile,
+        max_sample_bytes: usize,
+    ) -> Result<TypedSubscription<M>> {
         let topic = self.remapped(topic);
         let t = self
             .node_mut()
             .create_topic(&topic_name(&topic)?, type_name, &qos)?;
-        let s = self.node_mut().create_subscription::<M>(&t, Some(qos))?;
-        Ok(TypedSubscription::new(s, topic))
+        if self.subscriber.is_none() {
+            let sub = self
+                .context
+                .domain_participant()
+                .create_subscriber(&rustdds::QosPolicies::builder().build())
+                .map_err(ros2_client::CreateError::from)?;
+            self.subscriber = Some(sub);
+        }
+        let Some(subscriber) = &self.subscriber else {
+            unreachable!("created above")
+        };
+        let reader = subscriber
+            .create_simple_datareader_no_key::<M, LimitedAdapter<M>>(
+                &t,
+                Some(rustdds::QosPolicies::from(&qos)),
+            )
+            .map_err(ros2_client::CreateError::from)?;
+        Ok(TypedSubscription::new(reader, topic, max_sample_bytes))
     }
 
     /// Creates a publisher for a `ratbot-msgs` type.
@@ -184,6 +216,17 @@ impl RatNode {
         self.subscription_typed(topic, M::message_type_name(), qos)
     }
 
+    /// Creates a subscription for a `ratbot-msgs` type that refuses samples over
+    /// `max_sample_bytes` of serialized CDR before decoding them.
+    pub fn subscription_limited<M: RosMessage + 'static>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+        max_sample_bytes: usize,
+    ) -> Result<TypedSubscription<M>> {
+        self.subscription_typed_limited(topic, M::message_type_name(), qos, max_sample_bytes)
+    }
+
     /// A `/diagnostics` publisher naming statuses `"<node base name>: <thing>"`.
     pub fn diagnostics(&mut self) -> Result<Diagnostics> {
         let p = self.publisher(crate::diagnostics::TOPIC, crate::qos::diagnostics())?;
@@ -197,7 +240,13 @@ impl RatNode {
     }
 
     /// Sets a parameter locally, with the same validation and notification as a remote set.
+    ///
+    /// A value equal to the current one changes nothing: no set, no `/parameter_events`,
+    /// no change notification (a command repeated at 1 kHz costs no more than a compare).
     pub fn set_param(&self, name: &str, value: ParameterValue) -> std::result::Result<(), String> {
+        if self.params.get(name).as_ref() == Some(&value) {
+            return Ok(());
+        }
         self.node_ref().set_parameter(name, value)
     }
 

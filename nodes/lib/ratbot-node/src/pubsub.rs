@@ -1,4 +1,5 @@
-//! Typed publishers and subscriptions; a subscription survives undecodable samples.
+//! Typed publishers and subscriptions; a subscription survives undecodable samples and
+//! refuses samples over its size limit before decoding them.
 
 use std::{
     sync::{
@@ -8,8 +9,11 @@ use std::{
     time::{Duration, Instant},
 };
 
+use std::marker::PhantomData;
+
 use futures::{Stream, StreamExt};
-use ros2_client::{MessageInfo, Publisher, ReadError, Subscription};
+use ros2_client::{MessageInfo, Publisher};
+use rustdds::{CDRDeserializerAdapter, RepresentationIdentifier, no_key};
 use serde::{Serialize, de::DeserializeOwned};
 
 use crate::error::{NodeError, Result};
@@ -87,25 +91,122 @@ impl<M: Serialize> TypedPublisher<M> {
 /// How often [`TypedPublisher::wait_for_subscribers`] looks at the match count.
 const MATCH_POLL_INTERVAL: Duration = Duration::from_millis(20);
 
+/// Largest sample (serialized CDR bytes after the 4-byte encapsulation header) a
+/// subscription takes unless it is given its own limit
+/// ([`crate::RatNode::subscription_limited`]). A larger one is counted and dropped
+/// without being decoded.
+pub const DEFAULT_MAX_SAMPLE_BYTES: usize = 64 * 1024;
+
 #[derive(Debug, Default)]
 struct BadSamples {
     count: AtomicU64,
+    oversized: AtomicU64,
+    largest_refused: AtomicU64,
     last_warn: Mutex<Option<(Instant, u64)>>,
 }
 
-/// A typed subscription whose stream never ends and skips (logs, counts) undecodable samples.
-pub struct TypedSubscription<M> {
-    inner: Subscription<M>,
+/// Why a sample was not delivered.
+#[derive(Debug, thiserror::Error)]
+pub enum SampleError {
+    /// Over the subscription's size limit; the bytes were not decoded.
+    #[error("sample of {len} bytes is over this topic's limit of {limit} bytes (not decoded)")]
+    TooLarge {
+        /// Serialized size.
+        len: usize,
+        /// The subscription's limit.
+        limit: usize,
+    },
+    /// The bytes are not a valid CDR encoding of the type.
+    #[error("{0}")]
+    Cdr(String),
+}
+
+/// rustdds adapter of a [`TypedSubscription`]: CDR like ros2-client's, through
+/// [`LimitedDecoder`].
+pub struct LimitedAdapter<M>(PhantomData<fn() -> M>);
+
+impl<M: DeserializeOwned> no_key::DeserializerAdapter<M> for LimitedAdapter<M> {
+    type Error = SampleError;
+    type Decoded = M;
+    fn supported_encodings() -> &'static [RepresentationIdentifier] {
+        <CDRDeserializerAdapter<M> as no_key::DeserializerAdapter<M>>::supported_encodings()
+    }
+    fn transform_decoded(decoded: M) -> M {
+        decoded
+    }
+}
+
+/// Checks a sample's size before handing it to the CDR decoder.
+pub struct LimitedDecoder<M> {
+    limit: usize,
+    bad: Arc<BadSamples>,
+    _m: PhantomData<fn() -> M>,
+}
+
+impl<M> Clone for LimitedDecoder<M> {
+    fn clone(&self) -> Self {
+        Self {
+            limit: self.limit,
+            bad: Arc::clone(&self.bad),
+            _m: PhantomData,
+        }
+    }
+}
+
+impl<'de, M: DeserializeOwned> no_key::Decode<'de, M> for LimitedDecoder<M> {
+    type Error = SampleError;
+    fn decode_bytes(
+        self,
+        input: &'de [u8],
+        encoding: RepresentationIdentifier,
+    ) -> std::result::Result<M, SampleError> {
+        if input.len() > self.limit {
+            self.bad.oversized.fetch_add(1, Ordering::Relaxed);
+            self.bad
+                .largest_refused
+                .fetch_max(input.len() as u64, Ordering::Relaxed);
+            return Err(SampleError::TooLarge {
+                len: input.len(),
+                limit: self.limit,
+            });
+        }
+        <CDRDeserializerAdapter<M> as no_key::DefaultDecoder<M>>::DECODER
+            .decode_bytes(input, encoding)
+            .map_err(|e| SampleError::Cdr(e.to_string()))
+    }
+}
+
+/// The rustdds reader behind a [`TypedSubscription`].
+pub type RawReader<M> = no_key::SimpleDataReader<M, LimitedAdapter<M>>;
+
+/// A typed subscription whose stream never ends and skips (logs, counts) undecodable
+/// samples and samples over its size limit; the latter are refused before decoding.
+///
+/// It is a rustdds reader on the node's participant rather than a ros2-client
+/// `Subscription`, because ros2-client 0.12 has no way to put a size check in front of
+/// its decoder (see `nodes/lib/ratbot-node/README.md`).
+pub struct TypedSubscription<M: DeserializeOwned + 'static> {
+    inner: RawReader<M>,
     topic: String,
+    limit: usize,
     bad: Arc<BadSamples>,
 }
 
 impl<M: DeserializeOwned + 'static> TypedSubscription<M> {
-    pub(crate) fn new(inner: Subscription<M>, topic: String) -> Self {
+    pub(crate) fn new(inner: RawReader<M>, topic: String, limit: usize) -> Self {
         Self {
             inner,
             topic,
+            limit,
             bad: Arc::default(),
+        }
+    }
+
+    fn decoder(&self) -> LimitedDecoder<M> {
+        LimitedDecoder {
+            limit: self.limit,
+            bad: Arc::clone(&self.bad),
+            _m: PhantomData,
         }
     }
 
@@ -125,9 +226,10 @@ impl<M: DeserializeOwned + 'static> TypedSubscription<M> {
 
     /// Takes one good message if one is waiting, without blocking.
     pub fn try_recv(&self) -> Option<(M, MessageInfo)> {
+        self.inner.drain_read_notifications();
         loop {
-            match self.inner.take() {
-                Ok(Some(x)) => return Some(x),
+            match self.inner.try_take_one_with(self.decoder()) {
+                Ok(Some(dcc)) => return Some(to_message(dcc)),
                 Ok(None) => return None,
                 Err(e) => self.note_error(&e),
             }
@@ -136,21 +238,39 @@ impl<M: DeserializeOwned + 'static> TypedSubscription<M> {
 
     /// Endless stream of good messages; errors are logged (rate-limited), counted and skipped.
     pub fn stream(&self) -> impl Stream<Item = (M, MessageInfo)> + '_ {
-        self.inner.async_stream().filter_map(move |r| {
-            let out = match r {
-                Ok(x) => Some(x),
-                Err(e) => {
-                    self.note_error(&e);
-                    None
-                }
-            };
-            std::future::ready(out)
-        })
+        self.inner
+            .as_async_stream_with(self.decoder())
+            .filter_map(move |r| {
+                let out = match r {
+                    Ok(dcc) => Some(to_message(dcc)),
+                    Err(e) => {
+                        self.note_error(&e);
+                        None
+                    }
+                };
+                std::future::ready(out)
+            })
     }
 
-    /// Samples dropped so far because they did not deserialize (or another read error).
+    /// Samples dropped so far because they did not deserialize, were over the size limit,
+    /// or another read error.
     pub fn bad_samples(&self) -> u64 {
         self.bad.count.load(Ordering::Relaxed)
+    }
+
+    /// Of [`Self::bad_samples`], those refused for their size (not decoded).
+    pub fn oversized_samples(&self) -> u64 {
+        self.bad.oversized.load(Ordering::Relaxed)
+    }
+
+    /// Size in bytes of the largest sample refused for its size (0: none).
+    pub fn largest_refused(&self) -> u64 {
+        self.bad.largest_refused.load(Ordering::Relaxed)
+    }
+
+    /// The size limit, bytes of serialized CDR.
+    pub fn max_sample_bytes(&self) -> usize {
+        self.limit
     }
 
     /// The ROS topic name.
@@ -158,12 +278,12 @@ impl<M: DeserializeOwned + 'static> TypedSubscription<M> {
         &self.topic
     }
 
-    /// The underlying ros2-client subscription.
-    pub fn raw(&self) -> &Subscription<M> {
+    /// The underlying rustdds reader.
+    pub fn raw(&self) -> &RawReader<M> {
         &self.inner
     }
 
-    fn note_error(&self, e: &ReadError) {
+    fn note_error(&self, e: &rustdds::dds::ReadError) {
         let n = self.bad.count.fetch_add(1, Ordering::Relaxed) + 1;
         let Ok(mut last) = self.bad.last_warn.lock() else {
             return;
@@ -175,13 +295,19 @@ impl<M: DeserializeOwned + 'static> TypedSubscription<M> {
         };
         if due {
             let since = n - last.map(|(_, c)| c).unwrap_or(0);
+            let reason = crate::bounded::truncate(&e.to_string(), crate::bounded::MAX_REASON_BYTES);
             tracing::warn!(
                 topic = %self.topic,
                 dropped_total = n,
                 dropped_since_last_warning = since,
-                "dropping undecodable sample: {e}"
+                "dropping sample: {reason}"
             );
             *last = Some((now, n));
         }
     }
+}
+
+fn to_message<M>(dcc: no_key::DeserializedCacheChange<M>) -> (M, MessageInfo) {
+    let info = MessageInfo::from(&dcc);
+    (dcc.into_value(), info)
 }

@@ -125,7 +125,10 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
             stamp: Time::now(),
             level: ros_level(meta.level()),
             name: sink.logger_name.clone(),
-            msg: format!("{}{}", v.message, v.fields),
+            msg: crate::bounded::truncate(
+                &format!("{}{}", v.message, v.fields),
+                crate::bounded::MAX_LOG_BYTES,
+            ),
             file: meta.file().unwrap_or("").to_string(),
             function: meta.module_path().unwrap_or(meta.target()).to_string(),
             line: meta.line().unwrap_or(0),
@@ -140,12 +143,13 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
 /// Installs the global subscriber: `RUST_LOG` (else [`DEFAULT_FILTER`]) -> stderr and `/rosout`.
 ///
 /// Call once at the top of `main`; `log` records (rustdds) are bridged too. A second call is a no-op.
+/// Every line, on stderr and on `/rosout`, is cut to [`crate::bounded::MAX_LOG_BYTES`].
 pub fn init_logging() -> Result<()> {
     let filter =
         EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(DEFAULT_FILTER));
     let res = tracing_subscriber::registry()
         .with(filter)
-        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(tracing_subscriber::fmt::layer().with_writer(|| crate::bounded::BoundedStderr))
         .with(RosoutLayer)
         .try_init();
     match res {
