@@ -374,3 +374,149 @@ pub fn write_all(dir: &Path, d: &FigureData) -> anyhow::Result<Vec<&'static str>
         "fig_foot_path",
     ])
 }
+
+/// `fig_vel`: forward speed against stride frequency per controller, min-max bands over
+/// the repeats.
+#[cfg(feature = "mujoco")]
+fn velocity<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &[Cell]) -> Res {
+    let fs = range(cells.iter().map(|c| c.frequency), 0.03);
+    let ys = range(
+        cells
+            .iter()
+            .flat_map(|c| [c.speed.min, c.speed.max])
+            .chain([0.0]),
+        0.08,
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            "forward speed of the trunk (MuJoCo twin)",
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(fs, ys)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("stride frequency (Hz)")
+        .y_desc("m/s")
+        .draw()
+        .map_err(e)?;
+    for k in ControllerKind::ALL {
+        let col = colour(k);
+        let mine: Vec<&Cell> = cells.iter().filter(|c| c.controller == k).collect();
+        let mut band: Vec<(f64, f64)> = mine.iter().map(|c| (c.frequency, c.speed.max)).collect();
+        band.extend(mine.iter().rev().map(|c| (c.frequency, c.speed.min)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(band, col.mix(0.2))))
+            .map_err(e)?;
+        chart
+            .draw_series(LineSeries::new(
+                mine.iter().map(|c| (c.frequency, c.speed.mean)),
+                col.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(k.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+        chart
+            .draw_series(
+                mine.iter()
+                    .map(|c| Circle::new((c.frequency, c.speed.mean), 3, col.filled())),
+            )
+            .map_err(e)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+/// `fig_foot_path` of the twin: the right hind foot over the ground, dots where it touches.
+#[cfg(feature = "mujoco")]
+fn twin_foot<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &crate::twin::FootPath) -> Res {
+    let all = t.per_controller.iter().flat_map(|(_, v)| v.iter());
+    let x = range(all.clone().map(|p| p.0 * 1000.0), 0.05);
+    let y = range(all.map(|p| p.1 * 1000.0).chain([0.0]), 0.1);
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            format!(
+                "right hind foot over the ground, two strides at {} Hz (dots: touching)",
+                t.frequency
+            ),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(x, y)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("forward travel in the world (mm)")
+        .y_desc("foot height above the floor (mm)")
+        .draw()
+        .map_err(e)?;
+    for (k, pts) in &t.per_controller {
+        let col = colour(*k);
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0 * 1000.0, p.1 * 1000.0)),
+                col.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(k.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+        chart
+            .draw_series(
+                pts.iter()
+                    .step_by(4)
+                    .filter(|p| p.2)
+                    .map(|p| Circle::new((p.0 * 1000.0, p.1 * 1000.0), 2, col.filled())),
+            )
+            .map_err(e)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+/// The twin's figures: `fig_angles`, `fig_vel`, `fig_foot_path`.
+#[cfg(feature = "mujoco")]
+pub fn write_twin(
+    dir: &Path,
+    cells: &[Cell],
+    foot: &crate::twin::FootPath,
+) -> anyhow::Result<Vec<&'static str>> {
+    both(
+        dir,
+        "fig_angles",
+        (1300, 520),
+        |r| angles(r, cells),
+        |r| angles(r, cells),
+    )?;
+    both(
+        dir,
+        "fig_vel",
+        (900, 520),
+        |r| velocity(r, cells),
+        |r| velocity(r, cells),
+    )?;
+    both(
+        dir,
+        "fig_foot_path",
+        (1000, 500),
+        |r| twin_foot(r, foot),
+        |r| twin_foot(r, foot),
+    )?;
+    Ok(vec!["fig_angles", "fig_vel", "fig_foot_path"])
+}

@@ -8,16 +8,27 @@ mod figures;
 mod output;
 mod sweep;
 mod traces;
+#[cfg(feature = "mujoco")]
+mod twin;
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use clap::Parser;
+use clap::{Parser, ValueEnum};
 use ratbot_core::RobotDescription;
 use ratbot_sim::{SimModel, SimParams};
 
 use crate::sweep::{SweepConfig, cells, paper_frequencies, run_sweep};
+
+/// Which body the sweep runs in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Sim {
+    /// The reduced model (ratbot-sim): tipping about the stance diagonal, fast.
+    Reduced,
+    /// The MuJoCo twin (ratbot-twin): contacts, slip, speed from the trunk.
+    Mujoco,
+}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -54,6 +65,9 @@ struct Cli {
     /// Benchmark: run the full sweep N times without writing anything, print each wall time and the median.
     #[arg(long, value_name = "N")]
     bench: Option<usize>,
+    /// The body: the reduced model or the MuJoCo twin (built with `--features mujoco`).
+    #[arg(long, value_enum, default_value = "reduced")]
+    sim: Sim,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -84,6 +98,9 @@ fn main() -> anyhow::Result<()> {
         dt: cli.dt,
         settle_half_strides: cli.settle,
     };
+    if cli.sim == Sim::Mujoco {
+        return mujoco(&cli, &robot, &params, &cfg);
+    }
     let model = SimModel::new(&robot, params);
 
     if let Some(n) = cli.bench {
@@ -126,19 +143,64 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "mujoco")]
+fn mujoco(
+    cli: &Cli,
+    robot: &RobotDescription,
+    params: &SimParams,
+    cfg: &SweepConfig,
+) -> anyhow::Result<()> {
+    // Refuse a robot file the twin cannot build before anything runs.
+    ratbot_twin::TwinConfig::from_robot(robot)?;
+    if let Some(n) = cli.bench {
+        return bench_with(cfg, n.max(1), || {
+            Ok(twin::run_sweep(robot, params, cfg, false)?.len())
+        });
+    }
+    let Some(out) = &cli.out else {
+        bail!("--out DIR is required (or --bench N)");
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let name = cli
+        .robot
+        .as_deref()
+        .and_then(|p| p.file_stem())
+        .map_or("rat_robot".to_string(), |s| {
+            s.to_string_lossy().into_owned()
+        });
+    twin::write_all(robot, &name, params, cfg, out, !cli.quiet)
+}
+
+#[cfg(not(feature = "mujoco"))]
+fn mujoco(
+    _cli: &Cli,
+    _robot: &RobotDescription,
+    _params: &SimParams,
+    _cfg: &SweepConfig,
+) -> anyhow::Result<()> {
+    Err(ratbot_twin::TwinError::NotBuilt.into())
+}
+
 fn bench(
     robot: &RobotDescription,
     model: &SimModel,
     cfg: &SweepConfig,
     n: usize,
 ) -> anyhow::Result<()> {
+    bench_with(cfg, n, || Ok(run_sweep(robot, model, cfg, false)?.len()))
+}
+
+fn bench_with(
+    cfg: &SweepConfig,
+    n: usize,
+    sweep: impl Fn() -> anyhow::Result<usize>,
+) -> anyhow::Result<()> {
     let mut times = Vec::with_capacity(n);
     let mut runs = 0;
     for i in 0..n {
         let t0 = Instant::now();
-        let rows = run_sweep(robot, model, cfg, false)?;
+        runs = sweep()?;
         let t = t0.elapsed().as_secs_f64();
-        runs = rows.len();
         eprintln!("sweep {}/{n}: {runs} runs in {t:.3} s", i + 1);
         times.push(t);
     }

@@ -146,6 +146,9 @@ pub struct TwinRunResult {
     pub fall_time: Option<f64>,
     /// MuJoCo reported an unstable step at least once.
     pub unstable: bool,
+    /// Mean forward travel (world x) of a hind foot from lift-off to touch-down over the
+    /// measured swings of both hind feet, m; 0 without a complete swing.
+    pub hind_swing: f64,
 }
 
 /// Runs one spec to the end, handing every sample to `observe`. Measurement (speed,
@@ -174,6 +177,11 @@ pub fn run(
     let mut last = (0.0, 0.0);
     let mut fall_time = None;
     let mut unstable = false;
+    // Per hind foot (LH, RH): where its current swing began, and the swings measured.
+    let mut lift: [Option<f64>; 2] = [None, None];
+    // `None` until the first measured step, so a swing under way then is not counted.
+    let mut was_down: [Option<bool>; 2] = [None, None];
+    let (mut swing_sum, mut swings) = (0.0, 0usize);
     for _ in 0..steps {
         let s = cl.step(spec.dt)?;
         let sim = &s.sample.sim;
@@ -202,6 +210,19 @@ pub fn run(
                 down[k] += usize::from(*c);
             }
             last = (sim.time, sim.truth.x);
+            for (k, leg) in [2usize, 3].into_iter().enumerate() {
+                let down_now = s.extra.contacts[leg];
+                let x = s.extra.feet[leg].x;
+                if was_down[k] == Some(true) && !down_now {
+                    lift[k] = Some(x);
+                } else if was_down[k] == Some(false) && down_now {
+                    if let Some(x0) = lift[k].take() {
+                        swing_sum += x - x0;
+                        swings += 1;
+                    }
+                }
+                was_down[k] = Some(down_now);
+            }
         }
         observe(&s);
     }
@@ -224,5 +245,10 @@ pub fn run(
         fell: fall_time.is_some(),
         fall_time,
         unstable,
+        hind_swing: if swings > 0 {
+            swing_sum / swings as f64
+        } else {
+            0.0
+        },
     })
 }
