@@ -185,6 +185,7 @@ fn verdict(ok: bool) -> &'static str {
 /// the paper's claims side by side with ours.
 pub fn summary_markdown(
     robot_name: &str,
+    stride_length: f64,
     cfg: &SweepConfig,
     cells: &[Cell],
     rows: &[TwinRow],
@@ -253,15 +254,17 @@ pub fn summary_markdown(
             pitch_lower += 1;
         }
         pitch_max_with_spine = pitch_max_with_spine.max(bs.pitch.mean).max(sp.pitch.mean);
-        // A gain over a controller whose runs fell (speed ~0) says nothing: only frequencies
-        // where neither of the two fell count.
+        // A gain over a controller whose runs fell, or between two controllers that hardly
+        // walk, says nothing: only frequencies where neither of the pair fell and both walk
+        // at least a tenth of the feet's sweep speed (2 stride_length f) count.
         let fell = |c| {
             tc.iter()
                 .find(|t| t.controller == c && t.frequency == f)
                 .is_some_and(|t| t.falls > 0)
         };
+        let walking = 0.1 * 2.0 * stride_length * f;
         let gain = |a: f64, b: f64, other| {
-            if b.abs() > 1e-9 && !fell(ControllerKind::BalanceSpine) && !fell(other) {
+            if a >= walking && b >= walking && !fell(ControllerKind::BalanceSpine) && !fell(other) {
                 a / b - 1.0
             } else {
                 f64::NAN
@@ -299,7 +302,8 @@ pub fn summary_markdown(
          was first run, and were not changed to move any result towards the paper's. A claim is \
          marked reproduced when it holds as the paper states it (\"at every frequency\" means all \
          {n}); for the velocity gains, when ours is at least half the paper's figure, taken over \
-         the frequencies where neither controller of the pair had a fall. {falls} of \
+         the frequencies where neither controller of the pair had a fall and both walk at least \
+         a tenth of the feet's sweep speed `2 stride_length f` (\"none\": no such frequency). {falls} of \
          {} runs fell.\n",
         rows.len()
     );
@@ -320,22 +324,22 @@ pub fn summary_markdown(
         "| balance-spine is the fastest at every frequency | 11 of 11 | {speed_wins} of {n} | {} |",
         verdict(speed_wins == n)
     );
-    let _ = writeln!(
-        s,
-        "| balance-spine over spine, at best | +{:.1} % | {:+.1} % at {:.1} Hz | {} |",
-        PAPER_GAIN_OVER_SPINE * 100.0,
-        best_over_spine.0 * 100.0,
-        best_over_spine.1,
-        verdict(best_over_spine.0 >= PAPER_GAIN_OVER_SPINE / 2.0)
-    );
-    let _ = writeln!(
-        s,
-        "| balance-spine over non-spine, at best | +{:.1} % | {:+.1} % at {:.1} Hz | {} |",
-        PAPER_GAIN_OVER_NON_SPINE * 100.0,
-        best_over_non.0 * 100.0,
-        best_over_non.1,
-        verdict(best_over_non.0 >= PAPER_GAIN_OVER_NON_SPINE / 2.0)
-    );
+    for (what, paper, (g, f)) in [
+        ("spine", PAPER_GAIN_OVER_SPINE, best_over_spine),
+        ("non-spine", PAPER_GAIN_OVER_NON_SPINE, best_over_non),
+    ] {
+        let ours = if g.is_finite() {
+            format!("{:+.1} % at {f:.1} Hz", g * 100.0)
+        } else {
+            "none".to_string()
+        };
+        let _ = writeln!(
+            s,
+            "| balance-spine over {what}, at best | +{:.1} % | {ours} | {} |",
+            paper * 100.0,
+            verdict(g.is_finite() && g >= paper / 2.0)
+        );
+    }
     let _ = writeln!(
         s,
         "| longer hind swing with balance-spine (fig:foot_path) | yes | longest at {swing_wins} of {n} frequencies | {} |",
@@ -414,7 +418,7 @@ pub fn write_all(
     write_csv(&out.join("runs.csv"), &rows)?;
     let plain: Vec<RunRow> = rows.iter().map(|r| r.row).collect();
     let cells = cells(cfg, &plain);
-    let summary = summary_markdown(robot_name, cfg, &cells, &rows);
+    let summary = summary_markdown(robot_name, robot.gait.stride_length, cfg, &cells, &rows);
     std::fs::write(out.join("summary.md"), &summary).context("writing summary.md")?;
     figures::register_font()?;
     let path = foot_path(robot, params, cfg.seed, cfg.dt)?;

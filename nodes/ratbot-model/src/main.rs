@@ -52,6 +52,13 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         amplitude: Option<f64>,
     },
+    /// The MuJoCo twin's MJCF, generated from the robot description (its `[twin]` table
+    /// and every length, the CoM and the joint limits of the kinematic model).
+    Mjcf {
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -111,6 +118,16 @@ fn main() -> Result<()> {
                 .context("--stride-length / --amplitude do not fit this robot")?;
             let r = report::balance(&robot, stride_frequency)?;
             print(cli.json, &r, report::balance_text)
+        }
+        Command::Mjcf { out } => {
+            let cfg = ratbot_twin::TwinConfig::from_robot(&robot)?;
+            let xml = ratbot_twin::mjcf::generate(&robot, &cfg)?;
+            match out {
+                Some(path) => std::fs::write(&path, xml)
+                    .with_context(|| format!("writing {}", path.display()))?,
+                None => print!("{xml}"),
+            }
+            Ok(())
         }
     }
 }

@@ -112,3 +112,36 @@ fn bad_inputs_are_refused_with_a_reason() {
     ]);
     assert!(!ok && err.contains("missing field"), "{err}");
 }
+
+#[test]
+fn mjcf_is_generated_from_the_description_and_refuses_what_the_twin_cannot_build() {
+    let (ok, out, err) = run(&["mjcf"]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("<mujoco model=\"ratbot\">"), "{out}");
+    for part in [
+        "<freejoint",
+        "<fixed name=\"spine\"",
+        "<accelerometer",
+        "<gyro",
+        "<framequat",
+        "rh_foot",
+    ] {
+        assert!(out.contains(part), "{part}");
+    }
+    // A leg servo too weak to hold the robot up on two feet.
+    let robot = include_str!("../../lib/ratbot-core/config/rat_robot.toml");
+    let dir = std::env::temp_dir().join(format!("ratbot-model-mjcf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let weak = dir.join("weak.toml");
+    std::fs::write(
+        &weak,
+        robot.replacen(
+            "torque = 0.18\nspeed = 12.0",
+            "torque = 0.01\nspeed = 12.0",
+            1,
+        ),
+    )
+    .unwrap();
+    let (ok, _, err) = run(&["--robot", weak.to_str().unwrap(), "mjcf"]);
+    assert!(!ok && err.contains("twin.leg_servo.torque"), "{err}");
+}
