@@ -37,11 +37,16 @@ pub fn report(n: usize, cycles: u32, link: &Path) -> anyhow::Result<String> {
             )?;
         }
         let map = ServoMap::parse(&map_text)?;
-        let mut hw = Hardware::bring_up(&map, 1)?;
+        let mut hw = Hardware::bring_up(
+            &map,
+            1,
+            std::time::Duration::ZERO,
+            crate::hw::DropoutConfig::default(),
+        )?;
         hw.set_torque(true)?;
         let before = emu.with(|c| c.stats.clone());
         for k in 0..cycles {
-            let p = hw.read_positions()?;
+            let p = hw.read_positions(&mut || false)?.unwrap_or_default();
             let goals: Vec<Option<f64>> = p
                 .iter()
                 .map(|x| x.map(|x| x + 0.001 * f64::from(k % 7)))

@@ -1,12 +1,18 @@
 //! The servos behind one port: bring-up checks (ros2_control "configure"), torque, one Sync
-//! Write of goals and one (Fast) Sync Read of positions per cycle, health polling.
+//! Write of goals and one (Fast) Sync Read of positions per cycle, health polling, and the
+//! servos that stopped answering: left out of the cycle and probed alone until they return.
+//!
+//! Every method that makes more than one bus transaction takes an `abort` check and calls
+//! it between transactions, so an e-stop or a shutdown never waits for more than the
+//! transaction under way.
 
 use std::time::{Duration, Instant};
 
 use ratbot_servo::{
-    BusError, DynamixelBus, HardwareError, Model, ServoBus, ServoMap,
+    BusError, DynamixelBus, HardwareError, JointServo, Model, ServoBus, ServoMap,
     bus::le,
     control_table::{self as ct, status_error},
+    wire::Timing,
 };
 
 /// Why bring-up failed; each names the joint and servo.
@@ -51,12 +57,36 @@ pub enum StartupError {
         /// Bus error.
         err: BusError,
     },
+    /// An e-stop or shutdown came first.
+    #[error("interrupted")]
+    Interrupted,
+}
+
+/// How the bridge treats servos that stop answering.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DropoutConfig {
+    /// Failed reads in a row after which a servo leaves the cycle's reads.
+    pub drop_after: u32,
+    /// How often a servo out of the cycle is probed alone.
+    pub probe_period: Duration,
+    /// Most (Fast) Sync Reads per cycle: each failure pinned on a servo is retried without it.
+    pub sync_read_tries: u32,
+}
+
+impl Default for DropoutConfig {
+    fn default() -> Self {
+        Self {
+            drop_after: 3,
+            probe_period: Duration::from_millis(500),
+            sync_read_tries: 3,
+        }
+    }
 }
 
 /// What the bridge knows about one servo's health.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Health {
-    /// When its position was last read.
+    /// When its position was last read (when the read completed).
     pub last_ok: Option<Instant>,
     /// Failed reads in a row.
     pub failures: u32,
@@ -72,6 +102,22 @@ pub struct Health {
     pub temperature: Option<u8>,
     /// Present Input Voltage, V.
     pub voltage: Option<f64>,
+    /// Since when it is out of the cycle (stopped answering), if it is.
+    pub out_since: Option<Instant>,
+    /// Probes sent since it went out.
+    pub probes: u64,
+    /// Times it came back.
+    pub returns: u64,
+    next_probe: Option<Instant>,
+}
+
+/// A servo that answered its probe and passed its bring-up checks again (torque off).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Returned {
+    /// Map index.
+    pub index: usize,
+    /// Its present position, rad.
+    pub position: f64,
 }
 
 /// Open, checked servos.
@@ -80,6 +126,7 @@ pub struct Hardware {
     map: ServoMap,
     ids: Vec<u8>,
     retries: u32,
+    dropout: DropoutConfig,
     /// Per-joint health (map order).
     pub health: Vec<Health>,
     next_poll: usize,
@@ -97,66 +144,114 @@ fn retry<T>(n: u32, mut f: impl FnMut() -> Result<T, BusError>) -> Result<T, Bus
     Err(last.unwrap_or(BusError::Timeout { id: None }))
 }
 
+/// Checks one servo's model and writes its configuration, torque off; `abort` is asked
+/// between transactions.
+fn configure(
+    bus: &mut DynamixelBus,
+    j: &JointServo,
+    return_delay_us: u32,
+    retries: u32,
+    abort: &mut dyn FnMut() -> bool,
+) -> Result<(), StartupError> {
+    let (joint, id) = (j.name.clone(), j.id);
+    let cfg_err = |what, err| StartupError::Configure {
+        joint: joint.clone(),
+        id,
+        what,
+        err,
+    };
+    let mut step = |r: Result<(), StartupError>| -> Result<(), StartupError> {
+        r?;
+        if abort() {
+            Err(StartupError::Interrupted)
+        } else {
+            Ok(())
+        }
+    };
+    let (m, _) = retry(retries, || bus.read(id, ct::MODEL_NUMBER, 2))
+        .map_err(|e| cfg_err("(read) Model Number", e))?;
+    let found = le::u16(&m).unwrap_or(0);
+    if found != j.model.model_number() {
+        return Err(StartupError::WrongModel {
+            joint: joint.clone(),
+            id,
+            expected: j.model,
+            found,
+        });
+    }
+    step(Ok(()))?;
+    // EEPROM (mode, return delay, limits) is writable only with torque off.
+    step(
+        retry(retries, || bus.write(id, ct::TORQUE_ENABLE, &[0]))
+            .map(drop)
+            .map_err(|e| cfg_err("Torque Enable = 0", e)),
+    )?;
+    let rdt = (return_delay_us / 2) as u8;
+    step(
+        retry(retries, || bus.write(id, ct::RETURN_DELAY_TIME, &[rdt]))
+            .map(drop)
+            .map_err(|e| cfg_err("Return Delay Time", e)),
+    )?;
+    step(
+        retry(retries, || {
+            bus.write(id, ct::OPERATING_MODE, &[ct::OPERATING_MODE_POSITION])
+        })
+        .map(drop)
+        .map_err(|e| cfg_err("Operating Mode = position", e)),
+    )?;
+    // The joint limits also go into the servo, so even a wrong goal cannot pass them.
+    let (lo, hi) = j.tick_limits();
+    step(
+        retry(retries, || {
+            bus.write(id, ct::MAX_POSITION_LIMIT, &hi.to_le_bytes())
+        })
+        .map(drop)
+        .map_err(|e| cfg_err("Max Position Limit", e)),
+    )?;
+    retry(retries, || {
+        bus.write(id, ct::MIN_POSITION_LIMIT, &lo.to_le_bytes())
+    })
+    .map(drop)
+    .map_err(|e| cfg_err("Min Position Limit", e))
+}
+
 impl Hardware {
     /// Opens the port of `map` and checks and configures every servo, torque off.
-    pub fn bring_up(map: &ServoMap, retries: u32) -> Result<Self, StartupError> {
+    /// `latency_timer` is the USB adapter's (zero for a pty or an on-board UART).
+    pub fn bring_up(
+        map: &ServoMap,
+        retries: u32,
+        latency_timer: Duration,
+        dropout: DropoutConfig,
+    ) -> Result<Self, StartupError> {
         let b = &map.bus;
-        let mut bus = DynamixelBus::open(
-            std::path::Path::new(&b.port),
-            b.baud,
-            Duration::from_millis(b.timeout_ms),
-        )
-        .map_err(StartupError::Open)?;
+        let configured = Timing {
+            baud: b.baud,
+            return_delay: Duration::from_micros(u64::from(b.return_delay_us)),
+            latency_timer,
+            slack: Duration::from_millis(b.timeout_slack_ms),
+        };
+        // Until configured, a servo may still have the factory 500 us return delay.
+        let factory = Timing {
+            return_delay: Duration::from_micros(508),
+            ..configured
+        };
+        let mut bus = DynamixelBus::open(std::path::Path::new(&b.port), factory)
+            .map_err(StartupError::Open)?;
         for j in &map.joints {
-            let (joint, id) = (j.name.clone(), j.id);
-            let cfg_err = |what, err| StartupError::Configure {
-                joint: joint.clone(),
-                id,
-                what,
-                err,
-            };
-            if let Err(e) = retry(retries, || bus.ping(id)) {
+            if let Err(e) = retry(retries, || bus.ping(j.id)) {
                 if e.is_disconnect() {
                     return Err(StartupError::Open(e));
                 }
                 return Err(StartupError::Missing {
-                    joint,
-                    id,
+                    joint: j.name.clone(),
+                    id: j.id,
                     baud: b.baud,
                 });
             }
-            let (m, _) = retry(retries, || bus.read(id, ct::MODEL_NUMBER, 2))
-                .map_err(|e| cfg_err("(read) Model Number", e))?;
-            let found = le::u16(&m).unwrap_or(0);
-            if found != j.model.model_number() {
-                return Err(StartupError::WrongModel {
-                    joint,
-                    id,
-                    expected: j.model,
-                    found,
-                });
-            }
-            // EEPROM (mode, return delay, limits) is writable only with torque off.
-            retry(retries, || bus.write(id, ct::TORQUE_ENABLE, &[0]))
-                .map_err(|e| cfg_err("Torque Enable = 0", e))?;
-            let rdt = (b.return_delay_us / 2) as u8;
-            retry(retries, || bus.write(id, ct::RETURN_DELAY_TIME, &[rdt]))
-                .map_err(|e| cfg_err("Return Delay Time", e))?;
-            retry(retries, || {
-                bus.write(id, ct::OPERATING_MODE, &[ct::OPERATING_MODE_POSITION])
-            })
-            .map_err(|e| cfg_err("Operating Mode = position", e))?;
-            // The joint limits also go into the servo, so even a wrong goal cannot pass them.
-            let (lo, hi) = j.tick_limits();
-            retry(retries, || {
-                bus.write(id, ct::MAX_POSITION_LIMIT, &hi.to_le_bytes())
-            })
-            .map_err(|e| cfg_err("Max Position Limit", e))?;
-            retry(retries, || {
-                bus.write(id, ct::MIN_POSITION_LIMIT, &lo.to_le_bytes())
-            })
-            .map_err(|e| cfg_err("Min Position Limit", e))?;
+            configure(&mut bus, j, b.return_delay_us, retries, &mut || false)?;
         }
+        bus.set_timing(configured);
         let ids = map.ids();
         if b.fast_sync_read {
             bus.set_fast_sync_read(true);
@@ -173,6 +268,7 @@ impl Hardware {
             health: vec![Health::default(); ids.len()],
             ids,
             retries,
+            dropout,
             next_poll: 0,
         })
     }
@@ -182,67 +278,209 @@ impl Hardware {
         self.bus.fast_sync_read()
     }
 
+    /// The timing each transaction's timeout comes from.
+    pub fn timing(&self) -> Timing {
+        self.bus.timing()
+    }
+
     /// Whether the port still leads to the adapter it was opened on.
     pub fn alive(&mut self) -> bool {
         self.bus.alive()
     }
 
-    /// Torque on or off on every servo with one Sync Write (no answer to wait for).
-    pub fn set_torque(&mut self, on: bool) -> Result<(), BusError> {
-        let data = vec![vec![u8::from(on)]; self.ids.len()];
-        self.bus.sync_write(&self.ids, ct::TORQUE_ENABLE, &data)
+    /// Whether servo `i` is out of the cycle.
+    pub fn is_out(&self, i: usize) -> bool {
+        self.health[i].out_since.is_some()
     }
 
-    /// Reads present positions: one (Fast) Sync Read with retries; if it keeps failing, each
-    /// servo alone, so one bad servo does not blind the others. `None` = not read.
-    pub fn read_positions(&mut self) -> Result<Vec<Option<f64>>, BusError> {
-        let now = Instant::now();
-        let mut out = vec![None; self.ids.len()];
-        let mut errors: Vec<Option<BusError>> = vec![None; self.ids.len()];
-        match retry(self.retries, || {
-            self.bus.sync_read(&self.ids, ct::PRESENT_POSITION, 4)
-        }) {
-            Ok(r) => {
-                for (i, (d, err)) in r.into_iter().enumerate() {
-                    out[i] = le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t));
-                    self.health[i].alert = err & status_error::ALERT != 0;
-                }
+    /// Torque on or off with one Sync Write (no answer to wait for). Off goes to every
+    /// servo, so one out of the cycle that hears it obeys; on only to the servos in the
+    /// cycle, whose goals were just written: one out of it may hold a stale goal, and comes
+    /// back through [`Hardware::probe`].
+    pub fn set_torque(&mut self, on: bool) -> Result<(), BusError> {
+        let ids: Vec<u8> = if on {
+            (0..self.ids.len())
+                .filter(|&i| !self.is_out(i))
+                .map(|i| self.ids[i])
+                .collect()
+        } else {
+            self.ids.clone()
+        };
+        if ids.is_empty() {
+            return Ok(());
+        }
+        let data = vec![vec![u8::from(on)]; ids.len()];
+        self.bus.sync_write(&ids, ct::TORQUE_ENABLE, &data)
+    }
+
+    /// Torque on or off for one servo (one that came back).
+    pub fn set_torque_of(&mut self, i: usize, on: bool) -> Result<(), BusError> {
+        self.bus
+            .write(self.ids[i], ct::TORQUE_ENABLE, &[u8::from(on)])
+            .map(drop)
+    }
+
+    /// Reads present positions of the servos in the cycle: a (Fast) Sync Read; a failure
+    /// pinned on one servo (the chain stops at a silent one) is retried without it, up to
+    /// [`DropoutConfig::sync_read_tries`]; a failure pinned on none, each servo alone.
+    /// `None` per joint = not read; `Ok(None)` = `abort` asked to stop.
+    pub fn read_positions(
+        &mut self,
+        abort: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<Vec<Option<f64>>>, BusError> {
+        let n = self.ids.len();
+        let mut out = vec![None; n];
+        let mut read_at = vec![None; n];
+        let mut errors: Vec<Option<BusError>> = vec![None; n];
+        let mut pending: Vec<usize> = (0..n).filter(|&i| !self.is_out(i)).collect();
+        let mut tries = 0;
+        while !pending.is_empty() && tries < self.dropout.sync_read_tries.max(1) {
+            if abort() {
+                return Ok(None);
             }
-            Err(e) if e.is_disconnect() => return Err(e),
-            Err(_) => {
-                for (i, id) in self.ids.clone().into_iter().enumerate() {
-                    match self.bus.read(id, ct::PRESENT_POSITION, 4) {
-                        Ok((d, err)) => {
-                            out[i] = le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t));
-                            self.health[i].alert = err & status_error::ALERT != 0;
+            tries += 1;
+            let ids: Vec<u8> = pending.iter().map(|&i| self.ids[i]).collect();
+            match self.bus.sync_read(&ids, ct::PRESENT_POSITION, 4) {
+                Ok(r) => {
+                    let now = Instant::now();
+                    for (&i, (d, err)) in pending.iter().zip(r) {
+                        out[i] = le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t));
+                        read_at[i] = Some(now);
+                        self.health[i].alert = err & status_error::ALERT != 0;
+                    }
+                    pending.clear();
+                }
+                Err(e) if e.is_disconnect() => return Err(e),
+                Err(e) => {
+                    let at = e
+                        .servo()
+                        .and_then(|id| pending.iter().position(|&i| self.ids[i] == id));
+                    match at {
+                        Some(k) => errors[pending.remove(k)] = Some(e),
+                        None => {
+                            for i in std::mem::take(&mut pending) {
+                                if abort() {
+                                    return Ok(None);
+                                }
+                                match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
+                                    Ok((d, err)) => {
+                                        out[i] =
+                                            le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t));
+                                        read_at[i] = Some(Instant::now());
+                                        self.health[i].alert = err & status_error::ALERT != 0;
+                                    }
+                                    Err(e) if e.is_disconnect() => return Err(e),
+                                    Err(e) => errors[i] = Some(e),
+                                }
+                            }
                         }
-                        Err(e) if e.is_disconnect() => return Err(e),
-                        Err(e) => errors[i] = Some(e),
                     }
                 }
             }
         }
+        let now = Instant::now();
         for (i, h) in self.health.iter_mut().enumerate() {
-            if out[i].is_some() {
-                h.last_ok = Some(now);
+            if let Some(t) = read_at[i].filter(|_| out[i].is_some()) {
+                h.last_ok = Some(t);
                 h.failures = 0;
-            } else {
+            } else if let Some(e) = errors[i].take() {
+                // Servos still pending when the tries ran out were not at fault.
                 h.failures += 1;
                 h.total_failures += 1;
-                h.last_error = errors[i].as_ref().map(|e| e.to_string());
+                h.last_error = Some(e.to_string());
+                if h.out_since.is_none() && h.failures >= self.dropout.drop_after {
+                    let j = &self.map.joints[i];
+                    tracing::warn!(
+                        "servo for joint {} (id {}) failed {} reads in a row ({e}): left out of the cycle, probed every {:?}",
+                        j.name,
+                        j.id,
+                        h.failures,
+                        self.dropout.probe_period
+                    );
+                    h.out_since = Some(now);
+                    h.probes = 0;
+                    h.next_probe = Some(now + self.dropout.probe_period);
+                }
             }
         }
-        Ok(out)
+        Ok(Some(out))
     }
 
-    /// One Sync Write of the goals that are `Some` (radians, clamped to the tick limits).
+    /// Probes one servo that is out of the cycle and due (one a call): a read of its
+    /// position, then, if it answers, its bring-up checks again (model, limits, torque
+    /// off). It is back in the cycle only when they pass.
+    pub fn probe(
+        &mut self,
+        now: Instant,
+        abort: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<Returned>, BusError> {
+        let Some(i) = (0..self.ids.len()).find(|&i| {
+            self.health[i].out_since.is_some() && self.health[i].next_probe.is_none_or(|t| t <= now)
+        }) else {
+            return Ok(None);
+        };
+        let h = &mut self.health[i];
+        h.probes += 1;
+        h.next_probe = Some(now + self.dropout.probe_period);
+        let position = match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
+            Ok((d, _)) => le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t)),
+            Err(e) if e.is_disconnect() => return Err(e),
+            Err(e) => {
+                self.health[i].last_error = Some(e.to_string());
+                None
+            }
+        };
+        let Some(position) = position else {
+            return Ok(None);
+        };
+        if abort() {
+            return Ok(None);
+        }
+        let j = self.map.joints[i].clone();
+        match configure(
+            &mut self.bus,
+            &j,
+            self.map.bus.return_delay_us,
+            self.retries,
+            abort,
+        ) {
+            Ok(()) => {}
+            Err(StartupError::Configure { err, .. }) if err.is_disconnect() => return Err(err),
+            Err(StartupError::Interrupted) => return Ok(None),
+            Err(e) => {
+                tracing::warn!("servo for joint {} answers but is not back: {e}", j.name);
+                self.health[i].last_error = Some(e.to_string());
+                return Ok(None);
+            }
+        }
+        let h = &mut self.health[i];
+        tracing::info!(
+            "servo for joint {} (id {}) answers again after {:.1} s: back in the cycle",
+            j.name,
+            j.id,
+            h.out_since
+                .map_or(0.0, |t| now.duration_since(t).as_secs_f64())
+        );
+        h.out_since = None;
+        h.next_probe = None;
+        h.failures = 0;
+        h.returns += 1;
+        h.last_ok = Some(Instant::now());
+        Ok(Some(Returned { index: i, position }))
+    }
+
+    /// One Sync Write of the goals that are `Some` (radians, clamped to the tick limits),
+    /// to the servos in the cycle.
     pub fn write_goals(&mut self, goals: &[Option<f64>]) -> Result<(), BusError> {
         let mut ids = Vec::new();
         let mut data = Vec::new();
-        for (j, g) in self.map.joints.iter().zip(goals) {
+        for (i, (j, g)) in self.map.joints.iter().zip(goals).enumerate() {
             let Some(g) = g.and_then(|g| j.clamp(g)) else {
                 continue;
             };
+            if self.health[i].out_since.is_some() {
+                continue;
+            }
             let (lo, hi) = j.tick_limits();
             ids.push(j.id);
             data.push(j.rad_to_ticks(g).clamp(lo, hi).to_le_bytes().to_vec());
@@ -254,18 +492,24 @@ impl Hardware {
     }
 
     /// Reads Hardware Error Status, Present Input Voltage and Temperature of the next servo
-    /// in turn (two short reads, so a cycle that does it stays short).
-    pub fn poll_health(&mut self) -> Result<(), BusError> {
-        if self.ids.is_empty() {
+    /// in the cycle, in turn (two short reads).
+    pub fn poll_health(&mut self, abort: &mut dyn FnMut() -> bool) -> Result<(), BusError> {
+        let n = self.ids.len();
+        let Some(i) = (0..n)
+            .map(|k| (self.next_poll + k) % n.max(1))
+            .find(|&i| !self.is_out(i))
+        else {
             return Ok(());
-        }
-        let i = self.next_poll % self.ids.len();
-        self.next_poll = self.next_poll.wrapping_add(1);
+        };
+        self.next_poll = i + 1;
         let id = self.ids[i];
         match self.bus.read(id, ct::HARDWARE_ERROR_STATUS, 1) {
             Ok((d, _)) => self.health[i].hardware_error = d.first().map(|&b| HardwareError(b)),
             Err(e) if e.is_disconnect() => return Err(e),
             Err(e) => self.health[i].last_error = Some(e.to_string()),
+        }
+        if abort() {
+            return Ok(());
         }
         match self.bus.read(id, ct::PRESENT_INPUT_VOLTAGE, 3) {
             Ok((d, _)) => {

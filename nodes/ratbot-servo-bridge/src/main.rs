@@ -61,22 +61,33 @@ fn stamp_now() -> Time {
     Time::from_nanos(ns)
 }
 
-fn check_latency(port: &str) {
-    match latency::check_and_set(Path::new(port), Path::new("/sys"), 1) {
+/// Checks (and lowers) the USB latency timer; returns the value in force, which every
+/// transaction's timeout must allow for.
+fn check_latency(port: &str) -> Duration {
+    let ms = match latency::check_and_set(Path::new(port), Path::new("/sys"), 1) {
         latency::Latency::NotApplicable => {
-            tracing::info!(port, "no USB-serial latency timer on this port")
+            tracing::info!(port, "no USB-serial latency timer on this port");
+            0
         }
-        latency::Latency::Ok { ms } => tracing::info!(port, ms, "USB latency timer ok"),
+        latency::Latency::Ok { ms } => {
+            tracing::info!(port, ms, "USB latency timer ok");
+            ms
+        }
         latency::Latency::Set { from, to } => {
-            tracing::info!(port, from, to, "USB latency timer lowered")
+            tracing::info!(port, from, to, "USB latency timer lowered");
+            to
         }
-        latency::Latency::CannotSet { ms, fix, .. } => tracing::warn!(
-            port,
-            ms,
-            "USB latency timer is {ms} ms: request/response loops stall near {} Hz; {fix}",
-            1000 / (2 * ms.max(1))
-        ),
-    }
+        latency::Latency::CannotSet { ms, fix, .. } => {
+            tracing::warn!(
+                port,
+                ms,
+                "USB latency timer is {ms} ms: request/response loops stall near {} Hz; {fix}",
+                1000 / (2 * ms.max(1))
+            );
+            ms
+        }
+    };
+    Duration::from_millis(u64::from(ms))
 }
 
 #[tokio::main(flavor = "current_thread")]
@@ -92,7 +103,7 @@ async fn main() -> anyhow::Result<()> {
     if !(cli.rate.is_finite() && cli.rate > 0.0 && cli.rate <= 2000.0) {
         bail!("--rate must be in (0, 2000] Hz");
     }
-    check_latency(&map.bus.port);
+    let latency_timer = check_latency(&map.bus.port);
 
     let mut node = NodeBuilder::new("servo_bridge").args(&cli.node).build()?;
     let cmd_sub = node.subscription::<JointState>("/joint_commands", qos::reliable())?;
@@ -112,6 +123,7 @@ async fn main() -> anyhow::Result<()> {
         },
         diagnostics_hz: cli.diagnostics_hz,
         torque_off_on_exit: !cli.keep_torque_on_exit,
+        latency_timer,
         ..RunConfig::default()
     };
     let (in_tx, in_rx) = mpsc::channel::<Input>();
@@ -135,13 +147,15 @@ async fn main() -> anyhow::Result<()> {
 
     let mut fatal = None;
     loop {
+        // Biased: an e-stop or a shutdown is taken before anything else that is ready.
         tokio::select! {
+            biased;
             _ = shutdown.wait() => break,
-            (m, _) = cmd_sub.recv() => {
-                let _ = in_tx.send(Input::Command { names: m.name, positions: m.position });
-            }
             (m, _) = estop_sub.recv() => {
                 let _ = in_tx.send(Input::Estop(m.data));
+            }
+            (m, _) = cmd_sub.recv() => {
+                let _ = in_tx.send(Input::Command { names: m.name, positions: m.position });
             }
             o = out_rx.recv() => match o {
                 Some(Output::JointStates { names, positions }) => {

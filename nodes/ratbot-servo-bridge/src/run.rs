@@ -6,7 +6,7 @@ use std::{
     sync::{
         Arc,
         atomic::{AtomicBool, Ordering},
-        mpsc::{Receiver, RecvTimeoutError},
+        mpsc::{Receiver, RecvTimeoutError, TryRecvError},
     },
     time::{Duration, Instant},
 };
@@ -14,7 +14,7 @@ use std::{
 use ratbot_node::{Status, diagnostics::Level};
 use ratbot_servo::{ControlConfig, Controller, ServoMap, Watchdog};
 
-use crate::hw::{Hardware, StartupError};
+use crate::hw::{DropoutConfig, Hardware, StartupError};
 
 /// Into the control thread.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,7 +55,7 @@ pub struct RunConfig {
     pub diagnostics_hz: f64,
     /// Health reads (one servo each) per second.
     pub health_polls_hz: f64,
-    /// Retries of a failed transaction within a cycle.
+    /// Retries of a failed transaction at bring-up.
     pub retries: u32,
     /// A joint not read for this long is stale.
     pub stale_after: Duration,
@@ -63,6 +63,11 @@ pub struct RunConfig {
     pub torque_off_on_exit: bool,
     /// First and longest reconnect backoff.
     pub backoff: (Duration, Duration),
+    /// The USB adapter's latency timer (zero for a pty or an on-board UART): part of
+    /// every transaction's timeout.
+    pub latency_timer: Duration,
+    /// Servos that stop answering.
+    pub dropout: DropoutConfig,
 }
 
 impl Default for RunConfig {
@@ -75,6 +80,8 @@ impl Default for RunConfig {
             stale_after: Duration::from_millis(50),
             torque_off_on_exit: true,
             backoff: (Duration::from_millis(100), Duration::from_secs(2)),
+            latency_timer: Duration::ZERO,
+            dropout: DropoutConfig::default(),
         }
     }
 }
@@ -93,8 +100,8 @@ pub fn run(
     let mut backoff = cfg.backoff.0;
     let mut last_error: Option<String>;
     while !stop.load(Ordering::Relaxed) {
-        match Hardware::bring_up(&map, cfg.retries) {
-            Ok(mut hw) => {
+        match Hardware::bring_up(&map, cfg.retries, cfg.latency_timer, cfg.dropout) {
+            Ok(hw) => {
                 tracing::info!(
                     port = %map.bus.port,
                     servos = map.joints.len(),
@@ -104,15 +111,29 @@ pub fn run(
                 first = false;
                 backoff = cfg.backoff.0;
                 ctl.reset_hardware();
-                let reason = cycle(&mut hw, &mut ctl, &cfg, &inputs, &send, &stop, origin);
+                let mut lp = Loop {
+                    hw,
+                    ctl: &mut ctl,
+                    cfg: &cfg,
+                    inputs: &inputs,
+                    send: &send,
+                    stop: &stop,
+                    origin,
+                    torque_on: false,
+                    closed: false,
+                };
+                let reason = lp.run();
                 if stop.load(Ordering::Relaxed) {
                     if cfg.torque_off_on_exit {
-                        match hw.set_torque(false) {
+                        match lp.hw.set_torque(false) {
                             Ok(()) => tracing::info!("torque off"),
                             Err(e) => tracing::warn!("torque off on exit failed: {e}"),
                         }
                     }
                     break;
+                }
+                if lp.closed {
+                    return;
                 }
                 tracing::warn!("servo bus lost ({reason}); reconnecting");
                 last_error = Some(reason);
@@ -140,9 +161,7 @@ pub fn run(
         let until = Instant::now() + backoff;
         while Instant::now() < until && !stop.load(Ordering::Relaxed) {
             match inputs.recv_timeout(Duration::from_millis(20)) {
-                Ok(i) => {
-                    apply(&mut ctl, i, origin);
-                }
+                Ok(i) => apply(&mut ctl, i, origin),
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => return,
             }
@@ -151,128 +170,259 @@ pub fn run(
     }
 }
 
-fn apply(ctl: &mut Controller, i: Input, origin: Instant) -> bool {
+fn apply(ctl: &mut Controller, i: Input, origin: Instant) {
     match i {
         Input::Command { names, positions } => {
             let r = ctl.on_command(origin.elapsed(), &names, &positions);
             if let Some(why) = r.rejected {
                 tracing::warn!("dropped /joint_commands: {why}");
             }
-            false
         }
         Input::Estop(on) => {
             if on && !ctl.estopped() {
                 tracing::warn!("e-stop: torque off");
             }
             ctl.on_estop(on);
-            on
         }
     }
 }
 
-/// The loop on live hardware; returns why it stopped when the bus is lost.
-fn cycle(
-    hw: &mut Hardware,
-    ctl: &mut Controller,
-    cfg: &RunConfig,
+/// Applies every input waiting; true when the cycle must give way: shutdown, a closed
+/// channel, or an e-stop while torque is on (the torque-off write goes next).
+fn take_inputs(
     inputs: &Receiver<Input>,
-    send: &impl Fn(Output),
-    stop: &AtomicBool,
+    ctl: &mut Controller,
     origin: Instant,
-) -> String {
-    let period = Duration::from_secs_f64(1.0 / cfg.control.rate_hz.max(1.0));
-    let health_every = (cfg.control.rate_hz / cfg.health_polls_hz.max(0.1)).max(1.0) as u64;
-    let diag_every = (cfg.control.rate_hz / cfg.diagnostics_hz.max(0.1)).max(1.0) as u64;
-    let names: Vec<String> = hw.map().joints.iter().map(|j| j.name.clone()).collect();
-    let mut torque_on = false;
-    let mut next = Instant::now();
-    let mut n: u64 = 0;
-    let mut all_failed_cycles = 0u32;
-    let mut overruns = 0u64;
+    stop: &AtomicBool,
+    torque_on: bool,
+    closed: &mut bool,
+) -> bool {
     loop {
-        // Sleep until the next tick, but wake at once for an e-stop.
-        loop {
-            let now = Instant::now();
-            if now >= next || stop.load(Ordering::Relaxed) {
+        match inputs.try_recv() {
+            Ok(i) => apply(ctl, i, origin),
+            Err(TryRecvError::Empty) => break,
+            Err(TryRecvError::Disconnected) => {
+                *closed = true;
                 break;
             }
-            match inputs.recv_timeout(next - now) {
-                Ok(i) => {
-                    if apply(ctl, i, origin) && torque_on {
-                        if let Err(e) = hw.set_torque(false) {
-                            tracing::error!("e-stop torque off failed: {e}");
-                        }
-                        torque_on = false;
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return "control channel closed".into(),
-            }
         }
-        if stop.load(Ordering::Relaxed) {
-            return "stopping".into();
-        }
-        let now = Instant::now();
-        next += period;
-        if now > next {
-            overruns += 1;
-            next = now + period; // skip missed ticks instead of bursting
-        }
-        n += 1;
+    }
+    *closed || stop.load(Ordering::Relaxed) || (torque_on && ctl.estopped())
+}
 
-        let present = match hw.read_positions() {
-            Ok(p) => p,
-            Err(e) => return e.to_string(),
-        };
-        if present.iter().all(Option::is_none) {
-            all_failed_cycles += 1;
-            if all_failed_cycles >= 5 && !hw.alive() {
-                return "port gone".into();
-            }
-        } else {
-            all_failed_cycles = 0;
+/// The loop on live hardware.
+struct Loop<'a, F: Fn(Output)> {
+    hw: Hardware,
+    ctl: &'a mut Controller,
+    cfg: &'a RunConfig,
+    inputs: &'a Receiver<Input>,
+    send: &'a F,
+    stop: &'a AtomicBool,
+    origin: Instant,
+    torque_on: bool,
+    closed: bool,
+}
+
+impl<F: Fn(Output)> Loop<'_, F> {
+    /// Inputs, then torque off at once if an e-stop asks for it; true to leave the loop.
+    fn service_inputs(&mut self) -> Result<(), String> {
+        take_inputs(
+            self.inputs,
+            self.ctl,
+            self.origin,
+            self.stop,
+            self.torque_on,
+            &mut self.closed,
+        );
+        self.estop_now()?;
+        if self.closed {
+            return Err("control channel closed".into());
         }
-        let out = ctl.step(origin.elapsed(), &present);
-        if out.torque != torque_on {
-            // Goals first on the way up, so torque never engages toward a stale goal.
-            if out.torque
-                && let Err(e) = hw.write_goals(&out.goals)
-            {
-                return e.to_string();
-            }
-            match hw.set_torque(out.torque) {
-                Ok(()) => {
-                    tracing::info!(on = out.torque, "torque");
-                    torque_on = out.torque;
-                }
-                Err(e) => return e.to_string(),
-            }
-        } else if out.torque
-            && let Err(e) = hw.write_goals(&out.goals)
-        {
-            return e.to_string();
+        if self.stop.load(Ordering::Relaxed) {
+            return Err("stopping".into());
         }
-        let (jn, jp): (Vec<String>, Vec<f64>) = names
+        Ok(())
+    }
+
+    /// The e-stop's torque-off Sync Write, before anything else touches the bus.
+    fn estop_now(&mut self) -> Result<(), String> {
+        if self.torque_on && self.ctl.estopped() {
+            self.torque_on = false;
+            if let Err(e) = self.hw.set_torque(false) {
+                tracing::error!("e-stop torque off failed: {e}");
+                return Err(e.to_string());
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs cycles until the bus is lost or the loop must stop; returns why.
+    fn run(&mut self) -> String {
+        match self.cycles() {
+            Ok(never) => match never {},
+            Err(why) => why,
+        }
+    }
+
+    fn cycles(&mut self) -> Result<std::convert::Infallible, String> {
+        let period = Duration::from_secs_f64(1.0 / self.cfg.control.rate_hz.max(1.0));
+        let health_period = Duration::from_secs_f64(1.0 / self.cfg.health_polls_hz.max(0.1));
+        let diag_period = Duration::from_secs_f64(1.0 / self.cfg.diagnostics_hz.max(0.1));
+        let names: Vec<String> = self
+            .hw
+            .map()
+            .joints
             .iter()
-            .zip(&present)
-            .filter_map(|(nm, p)| p.map(|p| (nm.clone(), p)))
-            .unzip();
-        if !jn.is_empty() {
-            send(Output::JointStates {
-                names: jn,
-                positions: jp,
-            });
+            .map(|j| j.name.clone())
+            .collect();
+        let mut next = Instant::now();
+        let mut next_health = next + health_period;
+        let mut next_diag = next + diag_period;
+        let mut rate = RateCount::new(next);
+        let mut all_failed_cycles = 0u32;
+        let mut overruns = 0u64;
+        let mut returned: Vec<usize> = Vec::new();
+        loop {
+            // Inputs first, every cycle, whatever the last one took.
+            self.service_inputs()?;
+            // Sleep until the next tick, waking at once for any input.
+            loop {
+                let now = Instant::now();
+                if now >= next {
+                    break;
+                }
+                match self.inputs.recv_timeout(next - now) {
+                    Ok(i) => apply(self.ctl, i, self.origin),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => self.closed = true,
+                }
+                self.service_inputs()?;
+            }
+            let now = Instant::now();
+            next += period;
+            if now > next {
+                overruns += 1;
+                next = now + period; // skip missed ticks instead of bursting
+            }
+            rate.tick();
+
+            let (inputs, stop, origin, torque_on) =
+                (self.inputs, self.stop, self.origin, self.torque_on);
+            let mut closed = false;
+            let ctl = &mut *self.ctl;
+            let mut abort = || take_inputs(inputs, ctl, origin, stop, torque_on, &mut closed);
+            let present = self
+                .hw
+                .read_positions(&mut abort)
+                .map_err(|e| e.to_string())?;
+            self.closed |= closed;
+            let Some(present) = present else {
+                continue; // an e-stop or shutdown: handled at the top, before the bus
+            };
+            if present.iter().all(Option::is_none) {
+                all_failed_cycles += 1;
+                if all_failed_cycles >= 5 && !self.hw.alive() {
+                    return Err("port gone".into());
+                }
+            } else {
+                all_failed_cycles = 0;
+            }
+            self.service_inputs()?;
+            let out = self.ctl.step(self.origin.elapsed(), &present);
+            if out.torque != self.torque_on {
+                // Goals first on the way up, so torque never engages toward a stale goal.
+                if out.torque {
+                    self.hw.write_goals(&out.goals).map_err(|e| e.to_string())?;
+                }
+                self.hw.set_torque(out.torque).map_err(|e| e.to_string())?;
+                tracing::info!(on = out.torque, "torque");
+                self.torque_on = out.torque;
+                returned.clear();
+            } else if out.torque {
+                self.hw.write_goals(&out.goals).map_err(|e| e.to_string())?;
+                // A servo back on the bus: its goal (its present position) went out just
+                // now, so its torque can come on without a jump.
+                let mut waiting = Vec::new();
+                for i in returned.drain(..) {
+                    if out.goals.get(i).copied().flatten().is_none() {
+                        waiting.push(i); // not read this cycle: no goal went out yet
+                        continue;
+                    }
+                    self.service_inputs()?;
+                    self.hw.set_torque_of(i, true).map_err(|e| e.to_string())?;
+                }
+                returned = waiting;
+            }
+            let (jn, jp): (Vec<String>, Vec<f64>) = names
+                .iter()
+                .zip(&present)
+                .filter_map(|(nm, p)| p.map(|p| (nm.clone(), p)))
+                .unzip();
+            if !jn.is_empty() {
+                (self.send)(Output::JointStates {
+                    names: jn,
+                    positions: jp,
+                });
+            }
+
+            let now = Instant::now();
+            self.service_inputs()?;
+            let (torque_on, ctl) = (self.torque_on, &mut *self.ctl);
+            let mut closed = false;
+            let mut abort = || take_inputs(inputs, ctl, origin, stop, torque_on, &mut closed);
+            let back = self.hw.probe(now, &mut abort).map_err(|e| e.to_string())?;
+            if now >= next_health {
+                next_health = now + health_period;
+                self.hw.poll_health(&mut abort).map_err(|e| e.to_string())?;
+            }
+            self.closed |= closed;
+            if let Some(r) = back {
+                self.ctl.reset_joint(r.index);
+                returned.push(r.index);
+            }
+            if now >= next_diag {
+                next_diag = now + diag_period;
+                let hz = rate.take(now);
+                let s = statuses(
+                    &self.hw,
+                    self.ctl,
+                    self.cfg,
+                    self.torque_on,
+                    overruns,
+                    hz,
+                    self.origin.elapsed(),
+                );
+                (self.send)(Output::Diagnostics(s));
+            }
         }
-        if n.is_multiple_of(health_every)
-            && let Err(e) = hw.poll_health()
-        {
-            return e.to_string();
+    }
+}
+
+/// Cycles per second since the last diagnostics.
+struct RateCount {
+    since: Instant,
+    cycles: u64,
+}
+
+impl RateCount {
+    fn new(now: Instant) -> Self {
+        Self {
+            since: now,
+            cycles: 0,
         }
-        if n.is_multiple_of(diag_every) {
-            send(Output::Diagnostics(statuses(
-                hw, ctl, cfg, torque_on, overruns, origin,
-            )));
-        }
+    }
+    fn tick(&mut self) {
+        self.cycles += 1;
+    }
+    fn take(&mut self, now: Instant) -> f64 {
+        let dt = now.duration_since(self.since).as_secs_f64();
+        let hz = if dt > 0.0 {
+            self.cycles as f64 / dt
+        } else {
+            0.0
+        };
+        *self = Self::new(now);
+        hz
     }
 }
 
@@ -282,10 +432,11 @@ fn statuses(
     cfg: &RunConfig,
     torque: bool,
     overruns: u64,
-    origin: Instant,
+    loop_hz: f64,
+    elapsed: Duration,
 ) -> Vec<Status> {
     let now = Instant::now();
-    let wd = ctl.watchdog(origin.elapsed());
+    let wd = ctl.watchdog(elapsed);
     let (level, msg) = if ctl.estopped() {
         (Level::Warn, "e-stop engaged: torque off")
     } else if wd == Watchdog::Tripped {
@@ -301,14 +452,29 @@ fn statuses(
             .kv("torque", torque)
             .kv("estop", ctl.estopped())
             .kv("watchdog", format!("{wd:?}"))
-            .kv("loop_overruns", overruns),
+            .kv("loop_overruns", overruns)
+            .kv("loop_hz", format!("{loop_hz:.1}"))
+            .kv(
+                "servos_out",
+                (0..hw.health.len()).filter(|&i| hw.is_out(i)).count(),
+            )
+            .kv("timeout_slack_ms", hw.timing().slack.as_secs_f64() * 1e3)
+            .kv(
+                "latency_timer_ms",
+                hw.timing().latency_timer.as_secs_f64() * 1e3,
+            ),
     ];
     for (j, h) in hw.map().joints.iter().zip(&hw.health) {
         let stale = h
             .last_ok
             .is_none_or(|t| now.duration_since(t) > cfg.stale_after);
         let hw_err = h.hardware_error.unwrap_or_default();
-        let (level, msg) = if stale {
+        let (level, msg) = if h.out_since.is_some() {
+            (
+                Level::Error,
+                "not answering: left out of the cycle, probed alone",
+            )
+        } else if stale {
             (Level::Stale, "no position read recently")
         } else if !hw_err.is_ok() || h.alert {
             (Level::Error, "hardware error")
@@ -323,7 +489,10 @@ fn statuses(
             .kv("stale", stale)
             .kv("hardware_error", hw_err)
             .kv("alert", h.alert)
-            .kv("read_failures", h.total_failures);
+            .kv("read_failures", h.total_failures)
+            .kv("out_of_cycle", h.out_since.is_some())
+            .kv("probes", h.probes)
+            .kv("returns", h.returns);
         if let Some(t) = h.temperature {
             s = s.kv("temperature_c", t);
         }

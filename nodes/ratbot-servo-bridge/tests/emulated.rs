@@ -196,7 +196,7 @@ fn goals_reach_the_servos_and_positions_come_back() {
 }
 
 #[test]
-fn a_silent_servo_is_stale_and_the_others_keep_going() {
+fn a_silent_servo_leaves_the_cycle_and_corrupt_packets_are_survived() {
     let l = link("stale");
     let emu = emulator(&l, Model::Xl330M288, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
     let b = Bridge::start(map(&l, "xl330"), cfg());
@@ -212,11 +212,11 @@ fn a_silent_servo_is_stale_and_the_others_keep_going() {
     let st = b.wait_for(5, |o| match o {
         Output::Diagnostics(v) => v
             .iter()
-            .find(|s| s.thing == "joint rf_hip" && s.level == Level::Stale)
+            .find(|s| s.thing == "joint rf_hip" && s.level == Level::Error)
             .cloned(),
         _ => None,
     });
-    assert!(st.values.iter().any(|(k, v)| k == "stale" && v == "true"));
+    assert!(value(&st, "out_of_cycle") == Some("true"), "{st:?}");
     // Corrupt CRCs from another servo: counted as failures, never a panic.
     emu.with(|c| {
         c.faults.silent.clear();
@@ -225,7 +225,7 @@ fn a_silent_servo_is_stale_and_the_others_keep_going() {
     b.wait_for(5, |o| match o {
         Output::Diagnostics(v) => v
             .iter()
-            .find(|s| s.thing == "joint lh_hip" && s.level == Level::Stale)
+            .find(|s| s.thing == "joint lh_hip" && s.level == Level::Error)
             .map(|_| ()),
         _ => None,
     });
@@ -235,6 +235,161 @@ fn a_silent_servo_is_stale_and_the_others_keep_going() {
         _ => None,
     });
     b.stop();
+}
+
+fn value<'a>(s: &'a ratbot_node::Status, key: &str) -> Option<&'a str> {
+    s.values
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+}
+
+/// With `silent` unplugged: healthy joints keep following commands and are never STALE,
+/// the loop keeps its rate, diagnostics keep theirs, the e-stop is prompt, and a servo
+/// that comes back (after losing power, pushed elsewhere) starts from where it is.
+fn under_fault(name: &str, silent: &[u8], drop: f64, corrupt: f64) {
+    let l = link(name);
+    let emu = emulator(&l, Model::Xl330M288, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
+    let mut c = cfg();
+    c.diagnostics_hz = 2.0;
+    let b = Bridge::start(map(&l, "xl330"), c);
+    b.wait_for(10, |o| match o {
+        Output::JointStates { names, .. } if names.len() == 9 => Some(()),
+        _ => None,
+    });
+    b.command(&JOINTS, &[0.0; 9]);
+    assert!(until(3, || emu.with(|c| c.servos.iter().all(|s| s.torque()))));
+    emu.with(|c| {
+        c.faults.silent = silent.to_vec();
+        c.faults.drop_probability = drop;
+        c.faults.corrupt_probability = corrupt;
+    });
+    // 3 s of commands at 100 Hz: lf_hip (id 1) sweeps, every joint is commanded.
+    let t0 = Instant::now();
+    let mut stale = Vec::new();
+    let mut diags = 0;
+    let mut loop_hz = Vec::new();
+    let mut followed = 0;
+    let mut k = 0u32;
+    while t0.elapsed() < Duration::from_secs(3) {
+        let a = 0.3 * (f64::from(k) * 0.05).sin();
+        let mut pos = [0.0; 9];
+        pos[0] = a;
+        pos[2] = 0.8; // rf_hip: far from where it will be when it comes back
+        b.command(&JOINTS, &pos);
+        k += 1;
+        std::thread::sleep(Duration::from_millis(10));
+        while let Ok(o) = b.rx.try_recv() {
+            if let Output::Diagnostics(v) = o {
+                diags += 1;
+                for s in &v {
+                    let id: u8 = value(s, "id").and_then(|x| x.parse().ok()).unwrap_or(0);
+                    if s.level == Level::Stale && !silent.contains(&id) {
+                        stale.push(s.thing.clone());
+                    }
+                    if s.thing == "bus"
+                        && let Some(hz) = value(s, "loop_hz").and_then(|x| x.parse::<f64>().ok())
+                    {
+                        loop_hz.push(hz);
+                    }
+                }
+            }
+        }
+        let goal = emu.with(|c| c.servo(1).unwrap().goal());
+        if (goal - (2048 + (a * 4096.0 / std::f64::consts::TAU) as i32)).abs() < 40 {
+            followed += 1;
+        }
+    }
+    assert!(stale.is_empty(), "healthy joints reported STALE: {stale:?}");
+    assert!(diags >= 5, "{diags} diagnostics in 3 s at 2 Hz");
+    let settled = &loop_hz[1..];
+    assert!(
+        settled.iter().all(|&hz| hz >= 150.0),
+        "loop rate under fault: {loop_hz:?} Hz (200 Hz wanted)"
+    );
+    assert!(
+        followed > k / 2,
+        "lf_hip followed {followed} of {k} commands"
+    );
+
+    // E-stop with the fault present: every answering servo off within 50 ms.
+    let t = Instant::now();
+    b.tx.send(Input::Estop(true)).unwrap();
+    assert!(until(2, || emu
+        .with(|c| c.stats.all_torque_off_at.is_some_and(|at| at > t))));
+    let latency = emu.with(|c| c.stats.all_torque_off_at.unwrap().duration_since(t));
+    assert!(
+        latency < Duration::from_millis(50),
+        "e-stop took {latency:?}"
+    );
+    b.tx.send(Input::Estop(false)).unwrap();
+
+    // The silent servos come back after a power loss, pushed to 0.3 rad.
+    let pushed = 2048 + (0.3 * 4096.0 / std::f64::consts::TAU) as i32;
+    emu.with(|c| {
+        for &id in silent {
+            let s = c.servo_mut(id).unwrap();
+            s.power_cycle();
+            s.set_position(pushed);
+        }
+        c.faults.silent.clear();
+    });
+    let mut first_goal_with_torque = [None; 10];
+    let mut last: [Option<i32>; 10] = [None; 10];
+    let mut max_step = 0;
+    let t1 = Instant::now();
+    while t1.elapsed() < Duration::from_secs(3) {
+        let mut pos = [0.0; 9];
+        pos[2] = 0.8;
+        b.command(&JOINTS, &pos);
+        for _ in 0..10 {
+            emu.with(|c| {
+                for &id in silent {
+                    let s = c.servo(id).unwrap();
+                    let i = usize::from(id);
+                    if s.torque() {
+                        first_goal_with_torque[i].get_or_insert(s.goal());
+                        if let Some(p) = last[i] {
+                            max_step = max_step.max((s.goal() - p).abs());
+                        }
+                        last[i] = Some(s.goal());
+                    } else {
+                        last[i] = None;
+                    }
+                }
+            });
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    for &id in silent {
+        let g = first_goal_with_torque[usize::from(id)];
+        assert!(
+            g.is_some_and(|g| (g - pushed).abs() < 30),
+            "servo {id} came back with goal {g:?}, present {pushed}"
+        );
+    }
+    // 4 rad/s at 200 Hz is 0.02 rad = 13 ticks a cycle; two cycles between samples at most.
+    assert!(max_step <= 30, "goal jumped {max_step} ticks");
+    b.wait_for(5, |o| match o {
+        Output::JointStates { names, .. } if names.len() == 9 => Some(()),
+        _ => None,
+    });
+    b.stop();
+}
+
+#[test]
+fn one_silent_servo() {
+    under_fault("one", &[3], 0.0, 0.0);
+}
+
+#[test]
+fn two_silent_servos() {
+    under_fault("two", &[3, 7], 0.0, 0.0);
+}
+
+#[test]
+fn silent_servo_with_drops_and_corruption() {
+    under_fault("noisy", &[5], 0.01, 0.01);
 }
 
 #[test]

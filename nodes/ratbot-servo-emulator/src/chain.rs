@@ -1,6 +1,9 @@
 //! A chain of emulated X-series servos: control tables, instruction handling and motion.
 
-use std::{collections::BTreeMap, time::Duration};
+use std::{
+    collections::BTreeMap,
+    time::{Duration, Instant},
+};
 
 use ratbot_servo::{
     Model,
@@ -12,7 +15,9 @@ use crate::packet::{Frame, Instruction, crc16, crc16_continue, status_packet};
 /// Faults to inject; tests change them while the emulator runs.
 #[derive(Debug, Clone, Default)]
 pub struct Faults {
-    /// Servos that never answer (as if unplugged from the chain).
+    /// Servos unplugged from the chain: they neither hear instructions nor answer, and a
+    /// (Fast) Sync Read stops at the first of them, as the servos after it wait for its
+    /// answer in turn.
     pub silent: Vec<u8>,
     /// Probability that any one status packet is dropped.
     pub drop_probability: f64,
@@ -35,6 +40,9 @@ pub struct Stats {
     pub instructions: BTreeMap<u8, u64>,
     /// Packets with a bad CRC.
     pub bad_crc: u64,
+    /// When the servos that hear the bus last went from some to no torque (the e-stop
+    /// bench times this).
+    pub all_torque_off_at: Option<Instant>,
 }
 
 /// Access of one control-table field.
@@ -321,6 +329,11 @@ impl Servo {
         Ok(())
     }
 
+    /// Power lost and back: RAM to factory values (torque off), EEPROM kept.
+    pub fn power_cycle(&mut self) {
+        self.reboot();
+    }
+
     fn reboot(&mut self) {
         // RAM goes back to defaults; the horn stays where it is.
         self.put(ct::TORQUE_ENABLE, &[0]);
@@ -362,6 +375,10 @@ pub struct Chain {
     pub tau: f64,
     /// Counters.
     pub stats: Stats,
+    /// Bit rate the servos are set to: with `wire_time`, what paces the pty.
+    pub baud: u32,
+    /// Hold every packet for its time on the wire at `baud` (a pty itself has no bit rate).
+    pub wire_time: bool,
     rng: u64,
 }
 
@@ -377,6 +394,8 @@ impl Chain {
             faults: Faults::default(),
             tau: 0.03,
             stats: Stats::default(),
+            baud,
+            wire_time: true,
             rng: 0x9E37_79B9_7F4A_7C15,
         }
     }
@@ -432,8 +451,31 @@ impl Chain {
         self.servos.iter_mut().for_each(|s| s.advance(dt, tau));
     }
 
+    /// Time of `bytes` on the wire at `baud`, 10 bits a byte.
+    pub fn wire(&self, bytes: usize) -> Duration {
+        if !self.wire_time {
+            return Duration::ZERO;
+        }
+        Duration::from_secs_f64(10.0 * bytes as f64 / f64::from(self.baud.max(1)))
+    }
+
+    fn any_torque(&self) -> bool {
+        self.servos
+            .iter()
+            .any(|s| !self.silent(s.id()) && s.torque())
+    }
+
     /// Handles one frame and returns the answers in wire order.
     pub fn handle(&mut self, frame: &Frame) -> Vec<Reply> {
+        let torque_before = self.any_torque();
+        let out = self.handle_frame(frame);
+        if torque_before && !self.any_torque() {
+            self.stats.all_torque_off_at = Some(Instant::now());
+        }
+        out
+    }
+
+    fn handle_frame(&mut self, frame: &Frame) -> Vec<Reply> {
         match frame {
             Frame::BadCrc { id, instruction } => {
                 self.stats.bad_crc += 1;
@@ -534,6 +576,9 @@ impl Chain {
         for rec in params[4..].chunks(stride) {
             if rec.len() != stride {
                 break; // truncated record: a real servo drops the packet's tail
+            }
+            if self.silent(rec[0]) {
+                continue;
             }
             if let Some(s) = self.servo_mut(rec[0]) {
                 // No status packet for sync write: errors are silent, as on hardware.

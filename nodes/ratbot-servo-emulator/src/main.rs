@@ -42,7 +42,10 @@ struct Cli {
     /// Extra delay before every answer, ms.
     #[arg(long, default_value_t = 0)]
     delay_ms: u64,
-    /// Servos that never answer, e.g. `3` or `3,4`.
+    /// Deliver bytes at once instead of holding each packet for its time on the wire.
+    #[arg(long)]
+    no_wire_time: bool,
+    /// Servos unplugged from the chain (never hear or answer), e.g. `3` or `3,4`.
     #[arg(long)]
     silent: Option<String>,
     /// Latch a hardware error: `ID:BITS`, e.g. `2:0x04` (overheating). Repeatable.
@@ -67,6 +70,7 @@ fn main() -> anyhow::Result<()> {
     }
     let mut chain = Chain::new(model, &ids, cli.baud);
     chain.tau = cli.tau_ms / 1000.0;
+    chain.wire_time = !cli.no_wire_time;
     chain.faults.drop_probability = cli.drop;
     chain.faults.corrupt_probability = cli.corrupt;
     chain.faults.delay = Duration::from_millis(cli.delay_ms);

@@ -152,11 +152,18 @@ fn serve(master: OwnedFd, _slave: OwnedFd, chain: Arc<Mutex<Chain>>, stop: Arc<A
         for f in &frames {
             replies.extend(c.handle(f));
         }
+        // The request's own time on the wire, then each answer's return delay and bytes.
+        let request_time = c.wire(n);
+        let reply_times: Vec<Duration> = replies.iter().map(|r| c.wire(r.bytes.len())).collect();
         drop(c);
+        if !replies.is_empty() {
+            std::thread::sleep(request_time);
+        }
         let mut sent = 0u64;
-        for r in replies {
-            if !r.delay.is_zero() {
-                std::thread::sleep(r.delay);
+        for (r, wire) in replies.into_iter().zip(reply_times) {
+            let wait = r.delay + wire;
+            if !wait.is_zero() {
+                std::thread::sleep(wait);
             }
             if write_all(&master, &r.bytes).is_ok() {
                 sent += r.bytes.len() as u64;

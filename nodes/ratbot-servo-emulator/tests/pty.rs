@@ -6,6 +6,7 @@ use ratbot_servo::{
     BusError, DynamixelBus, Model, ServoBus,
     bus::le,
     control_table::{self as ct, HardwareError},
+    wire::Timing,
 };
 use ratbot_servo_emulator::{Chain, Emulator};
 
@@ -14,7 +15,13 @@ fn link(name: &str) -> PathBuf {
 }
 
 fn open(l: &std::path::Path) -> DynamixelBus {
-    DynamixelBus::open(l, 1_000_000, Duration::from_millis(20)).unwrap()
+    let timing = Timing {
+        baud: 1_000_000,
+        return_delay: Duration::from_micros(508),
+        latency_timer: Duration::ZERO,
+        slack: Duration::from_millis(20),
+    };
+    DynamixelBus::open(l, timing).unwrap()
 }
 
 #[test]

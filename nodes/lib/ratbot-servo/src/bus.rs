@@ -8,7 +8,9 @@ use std::{
 };
 
 use rustypot::{CommunicationErrorKind, DynamixelProtocolHandler, SyncReadError};
-use serialport::SerialPort;
+use serialport::{ClearBuffer, SerialPort};
+
+use crate::wire::{self, Timing};
 
 /// A failed bus transaction.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -139,12 +141,14 @@ fn device_of(path: &Path) -> Option<u64> {
     std::fs::metadata(path).ok().map(|m| m.rdev())
 }
 
-/// A Protocol 2.0 bus on a serial port.
+/// A Protocol 2.0 bus on a serial port. Every transaction waits only as long as its own
+/// bytes need ([`Timing::timeout`]), so one silent servo costs one short timeout.
 pub struct DynamixelBus {
     port: Box<dyn SerialPort>,
     dph: DynamixelProtocolHandler,
     path: PathBuf,
     device: Option<u64>,
+    timing: Timing,
 }
 
 impl std::fmt::Debug for DynamixelBus {
@@ -157,10 +161,10 @@ impl std::fmt::Debug for DynamixelBus {
 }
 
 impl DynamixelBus {
-    /// Opens `path` at `baud` with a status-packet timeout.
-    pub fn open(path: &Path, baud: u32, timeout: Duration) -> Result<Self, BusError> {
-        let port = serialport::new(path.to_string_lossy(), baud)
-            .timeout(timeout)
+    /// Opens `path` at `timing.baud`; each transaction's timeout comes from `timing`.
+    pub fn open(path: &Path, timing: Timing) -> Result<Self, BusError> {
+        let port = serialport::new(path.to_string_lossy(), timing.baud)
+            .timeout(timing.slack.max(Duration::from_millis(1)))
             .open()
             .map_err(|e| BusError::Disconnected(format!("{}: {e}", path.display())))?;
         Ok(Self {
@@ -168,7 +172,26 @@ impl DynamixelBus {
             dph: DynamixelProtocolHandler::v2(),
             path: path.to_path_buf(),
             device: device_of(path),
+            timing,
         })
+    }
+    /// The timing the timeouts come from.
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+    /// Changes it (e.g. once the servos' Return Delay Time is set).
+    pub fn set_timing(&mut self, timing: Timing) {
+        self.timing = timing;
+    }
+    /// Before a transaction: drop bytes left from an earlier answer that came too late (else
+    /// the protocol handler flushes them itself, sleeping 5 ms a try), and arm the timeout.
+    fn prepare(&mut self, (tx, rx): (usize, usize), replies: usize) -> Result<(), BusError> {
+        self.port
+            .clear(ClearBuffer::Input)
+            .map_err(|e| BusError::Disconnected(e.to_string()))?;
+        self.port
+            .set_timeout(self.timing.timeout(tx, rx, replies))
+            .map_err(|e| BusError::Disconnected(e.to_string()))
     }
     /// Routes [`ServoBus::sync_read`] through Fast Sync Read (0x8A) or plain Sync Read.
     pub fn set_fast_sync_read(&mut self, on: bool) {
@@ -186,6 +209,7 @@ impl DynamixelBus {
 
 impl ServoBus for DynamixelBus {
     fn ping(&mut self, id: u8) -> Result<(), BusError> {
+        self.prepare(wire::PING_BYTES, 1)?;
         match self.dph.ping(self.port.as_mut(), id) {
             Ok(true) => Ok(()),
             Ok(false) => Err(BusError::Timeout { id: Some(id) }),
@@ -194,6 +218,7 @@ impl ServoBus for DynamixelBus {
     }
 
     fn read(&mut self, id: u8, addr: u16, len: u8) -> Result<(Vec<u8>, u8), BusError> {
+        self.prepare(wire::read_bytes(usize::from(len)), 1)?;
         let (data, st) = self
             .dph
             .read_with_error(self.port.as_mut(), id, addr8(addr)?, len)
@@ -214,6 +239,7 @@ impl ServoBus for DynamixelBus {
     }
 
     fn write(&mut self, id: u8, addr: u16, data: &[u8]) -> Result<u8, BusError> {
+        self.prepare(wire::write_bytes(data.len()), 1)?;
         let st = self
             .dph
             .write_with_error(self.port.as_mut(), id, addr8(addr)?, data)
@@ -228,6 +254,8 @@ impl ServoBus for DynamixelBus {
     }
 
     fn sync_write(&mut self, ids: &[u8], addr: u16, data: &[Vec<u8>]) -> Result<(), BusError> {
+        let len = data.first().map_or(0, Vec::len);
+        self.prepare((wire::sync_write_bytes(ids.len(), len), 0), 0)?;
         self.dph
             .sync_write(self.port.as_mut(), ids, addr8(addr)?, data)
             .map_err(|e| classify(&e, None))
@@ -239,6 +267,13 @@ impl ServoBus for DynamixelBus {
         addr: u16,
         len: u8,
     ) -> Result<Vec<(Vec<u8>, u8)>, BusError> {
+        let (n, l) = (ids.len(), usize::from(len));
+        let expect = if self.fast_sync_read() {
+            (wire::fast_sync_read_reply_bytes(n, l), 1)
+        } else {
+            (wire::sync_read_reply_bytes(n, l), n)
+        };
+        self.prepare((wire::sync_read_request_bytes(n), expect.0), expect.1)?;
         let out = self
             .dph
             .sync_read_with_error(self.port.as_mut(), ids, addr8(addr)?, len)

@@ -204,6 +204,14 @@ impl Controller {
         self.torque = false;
     }
 
+    /// Forgets one joint's goal (its servo left the bus or came back): its next goal starts
+    /// from the position read then, so a returning servo never jumps to a stale goal.
+    pub fn reset_joint(&mut self, i: usize) {
+        if let Some(g) = self.goal.get_mut(i) {
+            *g = None;
+        }
+    }
+
     /// Whether commands are older than the watchdog timeout.
     pub fn watchdog(&self, now: Duration) -> Watchdog {
         let since = self.last_command.unwrap_or(self.started_at);
@@ -420,6 +428,24 @@ max_rad = 0.5
         c.reset_hardware();
         let o = c.step(ms(20), &[Some(0.2), Some(0.0)]);
         assert!(close(o.goals[0], 0.2) && close(o.goals[1], 0.0));
+    }
+
+    #[test]
+    fn a_reset_joint_restarts_from_its_present_position() {
+        let mut c = ctl(WatchdogAction::Hold);
+        c.step(ms(0), &[Some(0.0), Some(0.0)]);
+        for t in 1..=5 {
+            c.on_command(ms(t * 10), &names(&["a"]), &[1.0]);
+            c.step(ms(t * 10), &[None, Some(0.0)]);
+        }
+        c.reset_joint(0);
+        // Unread: nothing to send for it.
+        c.on_command(ms(60), &names(&["a"]), &[1.0]);
+        assert_eq!(c.step(ms(60), &[None, Some(0.0)]).goals[0], None);
+        // Back at -0.2: its goal starts there and steps toward the target.
+        c.on_command(ms(70), &names(&["a"]), &[1.0]);
+        let o = c.step(ms(70), &[Some(-0.2), Some(0.0)]);
+        assert!(close(o.goals[0], -0.1), "{o:?}");
     }
 
     proptest::proptest! {

@@ -62,9 +62,12 @@ pub struct BusConfig {
     /// Read when the servos do not answer it.
     #[serde(default = "default_true")]
     pub fast_sync_read: bool,
-    /// How long to wait for a status packet, milliseconds.
-    #[serde(default = "default_timeout_ms")]
-    pub timeout_ms: u64,
+    /// Slack added to every transaction's timeout, milliseconds. The timeout itself is
+    /// derived from the bytes on the wire, the baud rate, the Return Delay Time and the USB
+    /// latency timer ([`crate::wire::Timing`]); the ROBOTIS SDK adds 2 ms. `timeout_ms`, the
+    /// name of the old fixed timeout, is read as this.
+    #[serde(default = "default_timeout_slack_ms", alias = "timeout_ms")]
+    pub timeout_slack_ms: u64,
 }
 
 fn default_baud() -> u32 {
@@ -73,8 +76,8 @@ fn default_baud() -> u32 {
 fn default_true() -> bool {
     true
 }
-fn default_timeout_ms() -> u64 {
-    10
+fn default_timeout_slack_ms() -> u64 {
+    2
 }
 
 /// One joint's servo.
@@ -198,10 +201,10 @@ impl ServoMap {
                 raw.bus.return_delay_us
             ));
         }
-        if raw.bus.timeout_ms == 0 || raw.bus.timeout_ms > 1000 {
+        if raw.bus.timeout_slack_ms == 0 || raw.bus.timeout_slack_ms > 100 {
             return bad(format!(
-                "bus.timeout_ms = {} must be 1..=1000",
-                raw.bus.timeout_ms
+                "bus.timeout_slack_ms = {} must be 1..=100",
+                raw.bus.timeout_slack_ms
             ));
         }
         if raw.joints.is_empty() {
