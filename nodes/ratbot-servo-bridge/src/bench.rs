@@ -86,3 +86,201 @@ pub fn report(n: usize, cycles: u32, link: &Path) -> anyhow::Result<String> {
     )?;
     Ok(text)
 }
+
+/// A bus fault for [`faults_report`].
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Row name.
+    pub name: &'static str,
+    /// Unplugged servos.
+    pub silent: Vec<u8>,
+    /// Probability that a status packet is dropped.
+    pub drop: f64,
+    /// Probability that a status packet has a wrong CRC.
+    pub corrupt: f64,
+}
+
+/// The rows of the fault bench: no fault, one and two silent servos, 1 % drops, 1 % corrupt.
+pub fn scenarios() -> Vec<Scenario> {
+    let s = |name, silent: &[u8], drop, corrupt| Scenario {
+        name,
+        silent: silent.to_vec(),
+        drop,
+        corrupt,
+    };
+    vec![
+        s("no fault", &[], 0.0, 0.0),
+        s("1 silent (id 3)", &[3], 0.0, 0.0),
+        s("2 silent (3, 7)", &[3, 7], 0.0, 0.0),
+        s("1% drops", &[], 0.01, 0.0),
+        s("1% corrupt", &[], 0.0, 0.01),
+    ]
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = ((v.len() - 1) as f64 * p).round() as usize;
+    v[k]
+}
+
+/// The control thread ([`crate::run::run`]) on 9 emulated XL330 at 1 Mbit/s (pty paced at
+/// the wire rate), commanded at 100 Hz, for each scenario: the e-stop latency from the
+/// `/estop` input to the Sync Write that leaves every answering servo without torque (as
+/// the emulator sees it), over `estops` e-stops at random points of the cycle, and the
+/// loop rate.
+pub fn faults_report(estops: u32, link: &Path) -> anyhow::Result<String> {
+    use std::sync::{Arc, atomic::AtomicBool, mpsc};
+    use std::time::{Duration, Instant};
+
+    use crate::run::{Input, Output, RunConfig, run};
+
+    let ids: Vec<u8> = (1..=9).collect();
+    let mut text = String::new();
+    writeln!(
+        text,
+        "9 x XL330 at 1 Mbit/s, 200 Hz loop, slack 2 ms, {estops} e-stops per row"
+    )?;
+    writeln!(
+        text,
+        "{:<18} {:>10} {:>10} {:>10} {:>10}",
+        "fault", "estop p50", "estop p99", "estop max", "loop Hz"
+    )?;
+    let mut rng = 0x2545_F491_4F6C_DD1Du64;
+    for sc in scenarios() {
+        let emu = Emulator::start(link, Chain::new(Model::Xl330M288, &ids, 1_000_000))?;
+        let mut map_text = format!("[bus]\nport = \"{}\"\nbaud = 1000000\n", link.display());
+        for id in &ids {
+            write!(
+                map_text,
+                "[[joint]]\nname = \"j{id}\"\nid = {id}\nmodel = \"xl330\"\nmin_rad = -1.0\nmax_rad = 1.0\n"
+            )?;
+        }
+        let map = ServoMap::parse(&map_text)?;
+        let names: Vec<String> = map.joints.iter().map(|j| j.name.clone()).collect();
+        let (tx, in_rx) = mpsc::channel();
+        let (out_tx, out_rx) = mpsc::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        let cfg = RunConfig {
+            diagnostics_hz: 1.0,
+            ..RunConfig::default()
+        };
+        let th = std::thread::spawn(move || {
+            run(
+                map,
+                cfg,
+                in_rx,
+                move |o| {
+                    let _ = out_tx.send(o);
+                },
+                s2,
+            )
+        });
+        let command = |tx: &mpsc::Sender<Input>| {
+            let _ = tx.send(Input::Command {
+                names: names.clone(),
+                positions: vec![0.0; 9],
+            });
+        };
+        let torque = |on: bool| {
+            emu.with(|c| {
+                c.servos
+                    .iter()
+                    .filter(|s| !c.faults.silent.contains(&s.id()))
+                    .all(|s| s.torque() == on)
+            })
+        };
+        let wait = |f: &dyn Fn() -> bool, secs: u64| {
+            let end = Instant::now() + Duration::from_secs(secs);
+            while Instant::now() < end {
+                if f() {
+                    return true;
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            false
+        };
+        command(&tx);
+        anyhow::ensure!(
+            wait(&|| torque(true), 10),
+            "{}: torque never came on",
+            sc.name
+        );
+        emu.with(|c| {
+            c.faults.silent = sc.silent.clone();
+            c.faults.drop_probability = sc.drop;
+            c.faults.corrupt_probability = sc.corrupt;
+        });
+        // Settle (silent servos leave the cycle), then count cycles over 2 s.
+        let settle = Instant::now();
+        while settle.elapsed() < Duration::from_secs(1) {
+            command(&tx);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        while out_rx.try_recv().is_ok() {}
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(2) {
+            command(&tx);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let cycles = out_rx
+            .try_iter()
+            .filter(|o| matches!(o, Output::JointStates { .. }))
+            .count();
+        let loop_hz = cycles as f64 / t0.elapsed().as_secs_f64();
+        let mut lat = Vec::new();
+        for _ in 0..estops {
+            // A random point of the 5 ms cycle.
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            std::thread::sleep(Duration::from_micros(20_000 + rng % 5_000));
+            let t = Instant::now();
+            let _ = tx.send(Input::Estop(true));
+            if !wait(
+                &|| emu.with(|c| c.stats.all_torque_off_at.is_some_and(|a| a > t)),
+                5,
+            ) {
+                let state = emu.with(|c| {
+                    c.servos
+                        .iter()
+                        .map(|s| format!("{}:{}", s.id(), s.torque()))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                });
+                anyhow::bail!("{}: e-stop never took effect (torque {state})", sc.name);
+            }
+            let at = emu.with(|c| c.stats.all_torque_off_at).unwrap_or(t);
+            lat.push(at.duration_since(t).as_secs_f64() * 1e3);
+            let _ = tx.send(Input::Estop(false));
+            command(&tx);
+            anyhow::ensure!(
+                wait(&|| torque(true), 5),
+                "{}: torque did not come back",
+                sc.name
+            );
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        drop(tx);
+        let _ = th.join();
+        drop(emu);
+        let max = lat.iter().copied().fold(0.0, f64::max);
+        writeln!(
+            text,
+            "{:<18} {:>8.2}ms {:>8.2}ms {:>8.2}ms {:>10.1}",
+            sc.name,
+            percentile(&mut lat.clone(), 0.5),
+            percentile(&mut lat, 0.99),
+            max,
+            loop_hz
+        )?;
+    }
+    writeln!(
+        text,
+        "e-stop latency: /estop input to the emulator applying the torque-off Sync Write (DDS not included)"
+    )?;
+    Ok(text)
+}

@@ -351,6 +351,9 @@ impl Hardware {
                     pending.clear();
                 }
                 Err(e) if e.is_disconnect() => return Err(e),
+                // Bytes that frame no answer (a late one, noise) say nothing about the
+                // servo they are pinned on: ask again.
+                Err(BusError::Malformed { .. }) => {}
                 Err(e) => {
                     let at = e
                         .servo()

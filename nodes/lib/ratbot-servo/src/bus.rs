@@ -149,6 +149,8 @@ pub struct DynamixelBus {
     path: PathBuf,
     device: Option<u64>,
     timing: Timing,
+    /// The last answer failed: a late one may still be on its way.
+    dirty: bool,
 }
 
 impl std::fmt::Debug for DynamixelBus {
@@ -173,6 +175,7 @@ impl DynamixelBus {
             path: path.to_path_buf(),
             device: device_of(path),
             timing,
+            dirty: false,
         })
     }
     /// The timing the timeouts come from.
@@ -186,9 +189,23 @@ impl DynamixelBus {
     /// Before a transaction: drop bytes left from an earlier answer that came too late (else
     /// the protocol handler flushes them itself, sleeping 5 ms a try), and arm the timeout.
     fn prepare(&mut self, (tx, rx): (usize, usize), replies: usize) -> Result<(), BusError> {
-        self.port
-            .clear(ClearBuffer::Input)
-            .map_err(|e| BusError::Disconnected(e.to_string()))?;
+        let io = |e: serialport::Error| BusError::Disconnected(e.to_string());
+        if self.dirty && replies > 0 {
+            // After a failed answer, wait for the line to go quiet (one slack at most, a few
+            // times) so a late answer is not read as this transaction's.
+            self.port.set_timeout(self.timing.slack).map_err(io)?;
+            let mut buf = [0u8; 256];
+            for _ in 0..4 {
+                match self.port.read(&mut buf) {
+                    Ok(n) if n > 0 => continue,
+                    Ok(_) => break,
+                    Err(e) if e.kind() == io::ErrorKind::TimedOut => break,
+                    Err(e) => return Err(classify_io(&e, None)),
+                }
+            }
+            self.dirty = false;
+        }
+        self.port.clear(ClearBuffer::Input).map_err(io)?;
         self.port
             .set_timeout(self.timing.timeout(tx, rx, replies))
             .map_err(|e| BusError::Disconnected(e.to_string()))
@@ -201,6 +218,13 @@ impl DynamixelBus {
     pub fn fast_sync_read(&self) -> bool {
         self.dph.fast_sync_read_enabled()
     }
+    fn failed(&mut self, e: BusError) -> BusError {
+        self.dirty = true;
+        e
+    }
+    fn check<T>(&mut self, r: Result<T, BusError>) -> Result<T, BusError> {
+        r.map_err(|e| self.failed(e))
+    }
     /// The path this bus was opened on.
     pub fn path(&self) -> &Path {
         &self.path
@@ -212,17 +236,21 @@ impl ServoBus for DynamixelBus {
         self.prepare(wire::PING_BYTES, 1)?;
         match self.dph.ping(self.port.as_mut(), id) {
             Ok(true) => Ok(()),
-            Ok(false) => Err(BusError::Timeout { id: Some(id) }),
-            Err(e) => Err(classify(&e, Some(id))),
+            Ok(false) => {
+                self.dirty = true;
+                Err(BusError::Timeout { id: Some(id) })
+            }
+            Err(e) => Err(self.failed(classify(&e, Some(id)))),
         }
     }
 
     fn read(&mut self, id: u8, addr: u16, len: u8) -> Result<(Vec<u8>, u8), BusError> {
         self.prepare(wire::read_bytes(usize::from(len)), 1)?;
-        let (data, st) = self
+        let res = self
             .dph
             .read_with_error(self.port.as_mut(), id, addr8(addr)?, len)
-            .map_err(|e| classify(&e, Some(id)))?;
+            .map_err(|e| classify(&e, Some(id)));
+        let (data, st) = self.check(res)?;
         if st.v2_instruction_error() != 0 {
             return Err(BusError::Refused {
                 id,
@@ -240,10 +268,11 @@ impl ServoBus for DynamixelBus {
 
     fn write(&mut self, id: u8, addr: u16, data: &[u8]) -> Result<u8, BusError> {
         self.prepare(wire::write_bytes(data.len()), 1)?;
-        let st = self
+        let res = self
             .dph
             .write_with_error(self.port.as_mut(), id, addr8(addr)?, data)
-            .map_err(|e| classify(&e, Some(id)))?;
+            .map_err(|e| classify(&e, Some(id)));
+        let st = self.check(res)?;
         if st.v2_instruction_error() != 0 {
             return Err(BusError::Refused {
                 id,
@@ -274,10 +303,11 @@ impl ServoBus for DynamixelBus {
             (wire::sync_read_reply_bytes(n, l), n)
         };
         self.prepare((wire::sync_read_request_bytes(n), expect.0), expect.1)?;
-        let out = self
+        let res = self
             .dph
             .sync_read_with_error(self.port.as_mut(), ids, addr8(addr)?, len)
-            .map_err(|e| classify(&e, ids.first().copied()))?;
+            .map_err(|e| classify(&e, ids.first().copied()));
+        let out = self.check(res)?;
         let mut v = Vec::with_capacity(out.len());
         for (i, (data, st)) in out.into_iter().enumerate() {
             let id = ids.get(i).copied();
