@@ -13,6 +13,8 @@
 #   --debug                 build and run the debug binaries (default: release)
 #   --host-network          run on the host's network instead of a private namespace
 #   --no-record             do not start ratbot-record
+#   --sim reduced|mujoco    the mock's body (default reduced); mujoco fetches MuJoCo's library
+#                           (launch-scripts/fetch-mujoco.sh) and builds the mock with it
 #   --gait-args "ARGS" / --spine-args "ARGS" / --mock-args "ARGS"   extra flags per node
 #
 # Network: by default everything runs inside launch-scripts/netns-run, a private network
@@ -39,6 +41,7 @@ gait_args=""
 spine_args=""
 mock_args=""
 record=1
+sim=reduced
 orig_args=("$@")
 
 die_usage() { echo "mock.sh: $1" >&2; echo "see the header of $0 for usage" >&2; exit 2; }
@@ -56,13 +59,15 @@ while [ "$#" -gt 0 ]; do
     --release) profile=release; shift ;;
     --host-network) host_network=1; shift ;;
     --no-record) record=0; shift ;;
+    --sim) need "$@"; sim=$2; shift 2 ;;
     --gait-args) need "$@"; gait_args=$2; shift 2 ;;
     --spine-args) need "$@"; spine_args=$2; shift 2 ;;
     --mock-args) need "$@"; mock_args=$2; shift 2 ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
     *) die_usage "unknown option $1" ;;
   esac
 done
+case "$sim" in reduced|mujoco) ;; *) die_usage "--sim wants reduced or mujoco, got $sim" ;; esac
 if [ -n "$duration" ] && ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
   die_usage "--duration wants seconds, got $duration"
 fi
@@ -73,6 +78,7 @@ if [ "$host_network" = 0 ] && [ "${NETNS_RUN_INSIDE:-}" != 1 ]; then
   if [ -z "$bin_dir" ]; then
     (cd "$root" && cargo fetch --locked)
   fi
+  if [ "$sim" = mujoco ] && [ -z "$bin_dir" ]; then "$here/fetch-mujoco.sh"; fi
   exec "$here/netns-run" bash "$0" "${orig_args[@]}"
 fi
 
@@ -94,7 +100,9 @@ if [ -z "$bin_dir" ]; then
   flag=""
   [ "$profile" = release ] && flag=--release
   echo "mock.sh: building ${nodes[*]} ($profile) once" >&2
-  (cd "$root" && cargo build $flag "${pkgs[@]}")
+  features=()
+  [ "$sim" = mujoco ] && features=(--features ratbot-mock/mujoco)
+  (cd "$root" && cargo build $flag "${pkgs[@]}" "${features[@]}")
 fi
 for n in "${nodes[@]}"; do
   [ -x "$bin_dir/$n" ] || { echo "mock.sh: $bin_dir/$n not found or not executable" >&2; exit 2; }
@@ -145,7 +153,9 @@ start ratbot-gait --stride-frequency "$stride_frequency" $gait_args
 # shellcheck disable=SC2086
 start ratbot-spine --controller "$controller" $spine_args
 # shellcheck disable=SC2086
-start ratbot-mock --seed "$seed" $mock_args
+sim_args=()
+[ "$sim" = mujoco ] && sim_args=(--sim mujoco)
+start ratbot-mock --seed "$seed" "${sim_args[@]}" $mock_args
 if [ "${#nodes[@]}" -gt 3 ]; then start ratbot-record --output "$log_dir/mock.mcap" --all; fi
 
 timer=""

@@ -20,7 +20,7 @@ cargo fetch --locked
 # The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
 # wheel) and the cargo features that build the twin with it.
 launch-scripts/fetch-mujoco.sh
-export RATBOT_TWIN_FEATURES="ratbot-twin/mujoco ratbot-experiment/mujoco"
+export RATBOT_TWIN_FEATURES="ratbot-twin/mujoco ratbot-experiment/mujoco ratbot-mock/mujoco"
 exec launch-scripts/netns-run sh -c '
   set -eu
   cargo build --workspace --bins --locked --features "$RATBOT_TWIN_FEATURES"

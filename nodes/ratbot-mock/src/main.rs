@@ -5,6 +5,7 @@
 //!
 //! Stamps: wall clock at start plus simulated time (equal to wall clock at `--speed 1`).
 
+mod body;
 mod command;
 mod convert;
 mod faults;
@@ -23,7 +24,7 @@ use ratbot_node::{
     NodeArgs, NodeBuilder, ParamDecl, Rate, Shutdown, Status, Throttle, bounded, init_logging,
     names::split_ros_args, qos,
 };
-use ratbot_sim::{SimInputs, SimModel, SimParams, SimState, joint_vector};
+use ratbot_sim::{SimInputs, SimModel, SimParams, joint_vector};
 
 use crate::faults::FaultPlan;
 
@@ -50,6 +51,9 @@ struct Cli {
     /// Simulation parameters TOML [default: ratbot-sim's sim.toml].
     #[arg(long)]
     sim_params: Option<PathBuf>,
+    /// The body: the reduced model or the MuJoCo twin (needs a build with `--features mujoco`).
+    #[arg(long, value_enum, default_value = "reduced")]
+    sim: body::SimKind,
     /// Stop after this many simulated seconds.
     #[arg(long)]
     duration: Option<f64>,
@@ -124,7 +128,7 @@ async fn main() -> Result<()> {
     let legs = gait::joint_targets(&robot, &gait_params, &standing)
         .map_err(|(leg, e)| anyhow::anyhow!("standing pose of {}: {e}", leg.name()))?;
     let mut targets = joint_vector(&legs, 0.0);
-    let mut sim = SimState::new(&model, &targets, cli.seed);
+    let mut sim = body::Body::new(cli.sim, &robot, &params, &targets, cli.seed)?;
 
     let mut node = NodeBuilder::new("ratbot_mock")
         .args(&cli.node)
@@ -164,6 +168,7 @@ async fn main() -> Result<()> {
         tracing::warn!(?faults, "fault injection armed");
     }
     tracing::info!(
+        sim = ?cli.sim,
         rate = cli.rate,
         speed = cli.speed,
         seed = cli.seed,
@@ -197,10 +202,8 @@ async fn main() -> Result<()> {
                 behind += tick.missed - tick.missed.min(MAX_CATCH_UP);
                 let mut out = None;
                 for _ in 0..steps {
-                    let inputs = SimInputs { targets, faults: faults.at(sim.time) };
-                    let (next, o) = ratbot_sim::step(&model, &sim, &inputs, dt);
-                    sim = next;
-                    out = Some(o);
+                    let inputs = SimInputs { targets, faults: faults.at(sim.time()) };
+                    out = Some(sim.step(&inputs, dt));
                 }
                 let Some(out) = out else { continue };
                 let t = stamp(out.time);
