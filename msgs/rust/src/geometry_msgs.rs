@@ -145,3 +145,37 @@ impl Default for TwistWithCovariance {
         }
     }
 }
+
+/// The transform between two coordinate frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+ros_message!(
+    Transform,
+    "geometry_msgs",
+    GEOMETRY_MSGS__TRANSFORM,
+    [
+        ("translation", "geometry_msgs/Vector3"),
+        ("rotation", "geometry_msgs/Quaternion")
+    ]
+);
+
+/// A transform from `header.frame_id` to `child_frame_id` at `header.stamp` (tf2).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    pub header: crate::std_msgs::Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+ros_message!(
+    TransformStamped,
+    "geometry_msgs",
+    GEOMETRY_MSGS__TRANSFORMSTAMPED,
+    [
+        ("header", "std_msgs/Header"),
+        ("child_frame_id", "string"),
+        ("transform", "geometry_msgs/Transform")
+    ]
+);

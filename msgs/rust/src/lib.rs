@@ -25,6 +25,7 @@ pub mod ratbot;
 pub mod rcl_interfaces;
 pub mod sensor_msgs;
 pub mod std_msgs;
+pub mod tf2_msgs;
 
 use serde::{Serialize, de::DeserializeOwned};
 

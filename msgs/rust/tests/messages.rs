@@ -46,7 +46,7 @@ fn check_fields<T: RosMessage>() -> String {
 #[test]
 fn fields_match_msg_files() {
     let checked = for_each_type!(check_fields);
-    assert_eq!(checked.len(), 22);
+    assert_eq!(checked.len(), 25);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use anyhow::Result;
 use clap::ValueEnum;
+use nalgebra::{Isometry3, Translation3};
 use ratbot_core::RobotDescription;
 use ratbot_sim::joints::JOINT_COUNT;
 use ratbot_sim::{SimInputs, SimModel, SimOutput, SimParams, SimState};
@@ -60,6 +61,19 @@ impl Body {
             Body::Reduced { state, .. } => state.time,
             #[cfg(feature = "mujoco")]
             Body::Twin(t) => t.time(),
+        }
+    }
+
+    /// The trunk (`base_link`) in `odom`: the twin's own pose, or for the reduced model its
+    /// walked distance and tilt at the hip height.
+    pub fn trunk_pose(&self, out: &SimOutput, hip_height: f64) -> Isometry3<f64> {
+        match self {
+            Body::Reduced { .. } => Isometry3::from_parts(
+                Translation3::new(out.truth.x, 0.0, hip_height),
+                out.truth.orientation,
+            ),
+            #[cfg(feature = "mujoco")]
+            Body::Twin(t) => t.trunk_pose(),
         }
     }
 

@@ -9,6 +9,7 @@ mod body;
 mod command;
 mod convert;
 mod faults;
+mod viz;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -158,6 +159,7 @@ async fn main() -> Result<()> {
         .map(|d| d.as_nanos() as i64)
         .unwrap_or(0);
     let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
+    let mut viz = viz::Viz::new(&mut node, &robot, stamp(0.0))?;
     let mut refused_total = 0u64;
     let mut commands_total = 0u64;
     let mut refusal_log = Throttle::new(Duration::from_millis(200));
@@ -215,6 +217,9 @@ async fn main() -> Result<()> {
                     publish_or_log(&imu_pub, convert::imu(&out, &params, extra, t));
                 }
                 publish_or_log(&odom_pub, convert::odometry(&out, model.stance_height, t));
+                if let Some(v) = viz.as_mut() {
+                    v.publish(&out, &sim.trunk_pose(&out, model.stance_height), t);
+                }
 
                 if last_diag.elapsed() >= Duration::from_secs(1) {
                     last_diag = Instant::now();

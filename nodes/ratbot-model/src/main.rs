@@ -59,6 +59,12 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The URDF for viewers (what the mocks publish on /robot_description).
+    Urdf {
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -118,6 +124,16 @@ fn main() -> Result<()> {
                 .context("--stride-length / --amplitude do not fit this robot")?;
             let r = report::balance(&robot, stride_frequency)?;
             print(cli.json, &r, report::balance_text)
+        }
+        Command::Urdf { out } => {
+            let cfg = ratbot_twin::TwinConfig::from_robot(&robot)?;
+            let xml = ratbot_twin::urdf::Tree::new(&robot, &cfg)?.urdf();
+            match out {
+                Some(path) => std::fs::write(&path, xml)
+                    .with_context(|| format!("writing {}", path.display()))?,
+                None => print!("{xml}"),
+            }
+            Ok(())
         }
         Command::Mjcf { out } => {
             let cfg = ratbot_twin::TwinConfig::from_robot(&robot)?;

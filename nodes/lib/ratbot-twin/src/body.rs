@@ -211,6 +211,15 @@ impl Twin {
         self.data.qpos()[0] - self.start_x
     }
 
+    /// The trunk (its origin, the centre of the shoulder joints) in the world.
+    pub fn trunk_pose(&self) -> nalgebra::Isometry3<f64> {
+        let q = self.data.qpos();
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(q[0], q[1], q[2]),
+            UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[4], q[5], q[6])),
+        )
+    }
+
     /// The spine's flexion R: half the total bend.
     fn flexion(&self, q: &[f64]) -> f64 {
         self.spine_qpos.iter().map(|&p| q[p]).sum::<f64>() / 2.0

@@ -13,6 +13,7 @@
 
 pub mod config;
 pub mod mjcf;
+pub mod urdf;
 
 #[cfg(feature = "mujoco")]
 pub mod body;

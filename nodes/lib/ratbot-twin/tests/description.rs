@@ -104,3 +104,67 @@ fn refusals_name_the_field() {
         assert!(msg.contains(field), "{field}: {msg}");
     }
 }
+
+/// The URDF, read back by an independent parser (urdf-rs): every link and joint, the mimic
+/// spine, and the feet where the kinematic model puts them at the standing pose.
+#[test]
+fn urdf_parses_and_its_feet_are_the_kinematic_models() {
+    use ratbot_core::gait::Leg;
+    use ratbot_sim::joints::JOINT_COUNT;
+    use ratbot_twin::urdf::Tree;
+    for text in [DEFAULT_ROBOT_TOML, NERMO] {
+        let robot = RobotDescription::from_toml_str(text).unwrap();
+        let cfg = TwinConfig::from_robot(&robot).unwrap();
+        let tree = Tree::new(&robot, &cfg).unwrap();
+        let parsed = urdf_rs::read_from_string(&tree.urdf()).expect("urdf-rs parses it");
+        let n = cfg.spine_hinges as usize;
+        // base, imu, spine servo, 4 x (thigh, shank, foot), n vertebrae, hind.
+        assert_eq!(parsed.links.len(), 3 + 12 + n + 1);
+        assert_eq!(parsed.joints.len(), parsed.links.len() - 1);
+        let mimics = parsed
+            .joints
+            .iter()
+            .filter(|j| j.mimic.as_ref().is_some_and(|m| m.joint == "spine"))
+            .count();
+        assert_eq!(mimics, n);
+        for name in ratbot_sim::JOINT_NAMES {
+            assert!(parsed.joints.iter().any(|j| j.name == name), "{name}");
+        }
+
+        // Forward kinematics through the tree's transforms at a bent pose.
+        let layout = Layout::new(&robot, &cfg).unwrap();
+        let mut q = [0.0; JOINT_COUNT];
+        for (i, j) in layout.stand.iter().enumerate() {
+            q[2 * i] = j.hip;
+            q[2 * i + 1] = j.knee;
+        }
+        q[8] = robot.spine.limits[1] * 0.8;
+        let mut pose = std::collections::HashMap::new();
+        pose.insert("base_link".to_string(), nalgebra::Isometry3::identity());
+        let mut all = tree.static_transforms();
+        all.extend(tree.moving_transforms(&q));
+        // Parents before children: apply in the tree's joint order.
+        for j in &tree.joints {
+            let (_, _, t) = all
+                .iter()
+                .find(|(p, c, _)| *p == j.parent && *c == j.child)
+                .unwrap();
+            let parent = pose[&j.parent];
+            pose.insert(j.child.clone(), parent * t);
+        }
+        let geo = robot.geometry();
+        let fh = ratbot_core::geometry::footholds(
+            &geo,
+            ratbot_core::Diagonal::LfRh,
+            robot.gait.fore_neutral_x,
+            robot.gait.hind_neutral_x,
+            q[8],
+        );
+        for (leg, want) in [(Leg::Lf, fh.fore), (Leg::Rh, fh.hind)] {
+            let p = pose[&format!("{}_foot", leg.name())].translation.vector;
+            let e = ((p.x - want.x).powi(2) + (-p.y - want.y).powi(2)).sqrt();
+            assert!(e < 0.5e-3, "{}: {p:?} vs {want:?}", leg.name());
+            assert!((p.z + robot.gait.stance_height).abs() < 1e-9);
+        }
+    }
+}
