@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 
 use ratbot_node::{DdsConfig, NodeBuilder, RatNode, TypedSubscription, testing::require_netns};
 
+pub mod lab;
+
 /// Where cargo put the workspace's binaries for this profile.
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
@@ -37,21 +39,28 @@ impl NodeProcess {
             "{} is not built: run the tests with launch-scripts/test.sh (it builds every binary first)",
             path.display()
         );
+        let mut cmd = Command::new(&path);
+        cmd.args(args).env("ROS_DOMAIN_ID", domain.to_string());
+        Self::spawn(bin, domain, cmd)
+    }
+
+    /// Starts `cmd` with its output in a log file named after `name` and `domain`.
+    pub fn spawn(name: &str, domain: u16, mut cmd: Command) -> Self {
+        require_netns();
         let log = std::env::temp_dir().join(format!(
-            "ratbot-test-{bin}-{domain}-{}.log",
+            "ratbot-test-{}-{domain}-{}.log",
+            name.replace('/', "_"),
             std::process::id()
         ));
         let file = std::fs::File::create(&log).expect("log file");
-        let child = Command::new(&path)
-            .args(args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
+        let child = cmd
             .stdin(Stdio::null())
             .stdout(file.try_clone().expect("log file"))
             .stderr(file)
             .spawn()
-            .unwrap_or_else(|e| panic!("start {}: {e}", path.display()));
+            .unwrap_or_else(|e| panic!("start {name}: {e}"));
         NodeProcess {
-            name: bin.to_string(),
+            name: name.to_string(),
             child,
             log,
         }
