@@ -13,6 +13,7 @@
 #   --debug                 build and run the debug binaries (default: release)
 #   --host-network          run on the host's network instead of a private namespace
 #   --no-record             do not start ratbot-record
+#   --command-lease SECONDS gait stands when no /gait/command came for this long (opt-in)
 #   --sim reduced|mujoco    the mock's body (default reduced); mujoco fetches MuJoCo's library
 #                           (launch-scripts/fetch-mujoco.sh) and builds the mock with it
 #   --gait-args "ARGS" / --spine-args "ARGS" / --mock-args "ARGS"   extra flags per node
@@ -42,6 +43,7 @@ spine_args=""
 mock_args=""
 record=1
 sim=reduced
+command_lease=""
 orig_args=("$@")
 
 die_usage() { echo "mock.sh: $1" >&2; echo "see the header of $0 for usage" >&2; exit 2; }
@@ -59,11 +61,12 @@ while [ "$#" -gt 0 ]; do
     --release) profile=release; shift ;;
     --host-network) host_network=1; shift ;;
     --no-record) record=0; shift ;;
+    --command-lease) need "$@"; command_lease=$2; shift 2 ;;
     --sim) need "$@"; sim=$2; shift 2 ;;
     --gait-args) need "$@"; gait_args=$2; shift 2 ;;
     --spine-args) need "$@"; spine_args=$2; shift 2 ;;
     --mock-args) need "$@"; mock_args=$2; shift 2 ;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) die_usage "unknown option $1" ;;
   esac
 done
@@ -149,6 +152,7 @@ interrupted=0
 trap 'interrupted=1' INT TERM
 
 # shellcheck disable=SC2086
+[ -n "$command_lease" ] && gait_args="--command-lease $command_lease $gait_args"
 start ratbot-gait --stride-frequency "$stride_frequency" $gait_args
 # shellcheck disable=SC2086
 start ratbot-spine --controller "$controller" $spine_args

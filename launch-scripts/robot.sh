@@ -11,6 +11,8 @@
 #   --log-dir DIR         per-node logs (default: log/robot-<date>-<time>)
 #   --gait-args "ARGS" / --spine-args "ARGS" / --bridge-args "ARGS" / --imu-args "ARGS"
 #   --no-record           do not start ratbot-record
+#   --command-lease SECONDS  gait stands when no /gait/command came for this long (opt-in;
+#                         keep it alive from the laptop: README, "robot and laptop")
 #   --rt-priority N       run bridge, IMU, gait and spine under SCHED_FIFO priority N (1..98;
 #                         default 0 = normal scheduling; needs root, CAP_SYS_NICE or rtprio)
 #
@@ -24,7 +26,8 @@ servo_map="" imu_config="" bin_dir="" log_dir=""
 gait_args="" spine_args="" bridge_args="" imu_args=""
 rt_priority=0
 record=1
-usage() { sed -n '2,18p' "$0" >&2; exit 2; }
+command_lease=""
+usage() { sed -n '2,20p' "$0" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --servo-map) servo_map=$2; shift 2 ;;
@@ -37,6 +40,7 @@ while [ $# -gt 0 ]; do
     --imu-args) imu_args=$2; shift 2 ;;
     --rt-priority) rt_priority=$2; shift 2 ;;
     --no-record) record=0; shift ;;
+    --command-lease) command_lease=$2; shift 2 ;;
     -h|--help) usage ;;
     *) echo "robot.sh: unknown option $1" >&2; usage ;;
   esac
@@ -90,6 +94,7 @@ if [ -x "$bin_dir/ratbot-imu" ] && [ -n "$imu_config" ]; then
   # shellcheck disable=SC2086
   start ratbot-imu --config "$imu_config" $imu_args
 fi
+[ -n "$command_lease" ] && gait_args="--command-lease $command_lease $gait_args"
 # shellcheck disable=SC2086
 start ratbot-gait $gait_args
 # shellcheck disable=SC2086

@@ -45,6 +45,13 @@ enum Command {
         /// spine by default; add one for each recorder that should see the command).
         #[arg(long, default_value_t = 2)]
         subscribers: usize,
+        /// Publish the command again this many times a second until Ctrl-C (or
+        /// --for): keeps a gait node's --command-lease alive.
+        #[arg(long, value_name = "HZ")]
+        repeat: Option<f64>,
+        /// With --repeat: stop after this many seconds.
+        #[arg(long = "for", value_name = "SECONDS", requires = "repeat")]
+        repeat_for: Option<f64>,
     },
     /// Print the messages of a topic as JSON lines.
     Echo {
@@ -69,13 +76,15 @@ async fn main() -> Result<()> {
             amplitude,
             wait,
             subscribers,
+            repeat,
+            repeat_for,
         } => {
             let cmd = GaitCommand {
                 stride_frequency: frequency,
                 controller: controller.code(),
                 spine_amplitude: amplitude,
             };
-            send_gait(&mut node, cmd, wait, subscribers).await
+            send_gait(&mut node, cmd, wait, subscribers, repeat, repeat_for).await
         }
         Command::Echo { topic, count } => echo(&mut node, &topic, count).await,
     };
@@ -88,9 +97,17 @@ async fn send_gait(
     cmd: GaitCommand,
     wait: f64,
     subscribers: usize,
+    repeat: Option<f64>,
+    repeat_for: Option<f64>,
 ) -> Result<()> {
     if !(wait.is_finite() && wait >= 0.0) {
         bail!("--wait must be a number of seconds");
+    }
+    if repeat.is_some_and(|hz| !(hz.is_finite() && hz > 0.0 && hz <= 1000.0)) {
+        bail!("--repeat must be in (0, 1000] Hz");
+    }
+    if repeat_for.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
+        bail!("--for must be a number of seconds");
     }
     let publisher = node.publisher::<GaitCommand>("/gait/command", qos::reliable())?;
     // A reliable, volatile command reaches only the readers matched when it is written.
@@ -104,6 +121,35 @@ async fn send_gait(
         );
     }
     publisher.publish(cmd.clone())?;
+    if let Some(hz) = repeat {
+        let shutdown = Shutdown::on_signals()?;
+        let mut every = tokio::time::interval(Duration::from_secs_f64(1.0 / hz));
+        every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        every.tick().await; // the first tick is now: already published
+        let until = repeat_for.map(|s| tokio::time::Instant::now() + Duration::from_secs_f64(s));
+        let mut sent = 1u64;
+        loop {
+            let end = async {
+                match until {
+                    Some(t) => tokio::time::sleep_until(t).await,
+                    None => std::future::pending().await,
+                }
+            };
+            tokio::select! {
+                _ = shutdown.wait() => break,
+                _ = end => break,
+                _ = every.tick() => {
+                    // A failed write (no room in the send window) is said and retried
+                    // at the next tick; the lease only needs some of them.
+                    match publisher.publish(cmd.clone()) {
+                        Ok(()) => sent += 1,
+                        Err(e) => tracing::warn!("publish failed: {e}"),
+                    }
+                }
+            }
+        }
+        tracing::info!("published the command {sent} times");
+    }
     // Reliable delivery needs the writer alive for the ACK round trips.
     tokio::time::sleep(Duration::from_millis(500)).await;
     println!("{}", serde_json::to_string(&cmd)?);

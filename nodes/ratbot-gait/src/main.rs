@@ -6,8 +6,8 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::Result;
 use clap::Parser;
-use ratbot_control::GaitShell;
 use ratbot_control::command::{self, CommandLimits};
+use ratbot_control::{GaitShell, LeaseEvent};
 use ratbot_core::RobotDescription;
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
@@ -36,6 +36,14 @@ struct Cli {
     /// Write every loop tick (`<index> <late_ns>`) to this file, for benchmarks.
     #[arg(long)]
     timing_log: Option<PathBuf>,
+    /// Opt-in command lease, s: with no valid /gait/command (or stride_frequency
+    /// parameter change) for this long, slow to a stand (feet down) until the next one.
+    #[arg(long, value_name = "SECONDS")]
+    command_lease: Option<f64>,
+    /// How long the lease's slow-down ramp takes from the running frequency to the floor
+    /// before the stand, s.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0)]
+    command_lease_ramp: f64,
 }
 
 #[tokio::main(flavor = "current_thread")]
@@ -107,6 +115,10 @@ async fn main() -> Result<()> {
     // time before the node was built, so receivers can measure latency from a stamp.
     gait = GaitShell::new(gait_robot, wall_ns_at(rate.start(), origin_ns));
     gait.set_stride_frequency(cli.stride_frequency);
+    if let Some(lease) = cli.command_lease {
+        gait.set_command_lease(lease, cli.command_lease_ramp)
+            .map_err(|e| anyhow::anyhow!("--command-lease: {e}"))?;
+    }
     let mut tick_log = cli.timing_log.as_deref().map(TickLog::create).transpose()?;
     let period = rate.period().as_secs_f64();
     let mut refused = 0u64;
@@ -127,6 +139,7 @@ async fn main() -> Result<()> {
             Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
                 // A command's own parameter update comes back here: already in effect.
                 ("stride_frequency", ParameterValue::Double(f)) if *f != gait.stride_frequency() => {
+                    gait.command_received();
                     gait.set_stride_frequency(*f);
                     if let Some(held) = change_log.ready() {
                         tracing::info!(stride_frequency = f, changes_not_logged = held, "stride frequency set by parameter");
@@ -141,8 +154,10 @@ async fn main() -> Result<()> {
             },
             (cmd, _) = commands.recv() => match command::validate(&cmd, &limits) {
                 // The same command again changes nothing: no parameter set, no event, no log.
-                Ok(valid) if valid.stride_frequency == gait.stride_frequency() => {}
+                // (It does renew the command lease.)
+                Ok(valid) if valid.stride_frequency == gait.stride_frequency() => gait.command_received(),
                 Ok(valid) => {
+                    gait.command_received();
                     commanded += 1;
                     if let Some(held) = change_log.ready() {
                         tracing::info!(stride_frequency = valid.stride_frequency, changes_not_logged = held, "stride frequency commanded");
@@ -172,6 +187,7 @@ async fn main() -> Result<()> {
                         Err(e) => tracing::error!("no leg targets this step: {e}"),
                     }
                 }
+                report_lease(&diag, &mut gait);
                 if last_diag.elapsed() >= Duration::from_secs(1) {
                     last_diag = std::time::Instant::now();
                     if pending_refusal.is_some() {
@@ -187,6 +203,7 @@ async fn main() -> Result<()> {
                         .kv("missed_ticks", stats.missed)
                         .kv("max_late_us", stats.max_late.as_micros())
                         .kv("frequency_changes_commanded", commanded)
+                        .kv("command_lease", lease_status(&gait))
                         .kv("refused_commands", refused)
                         .kv("dropped_command_samples", commands.bad_samples())
                         .kv("oversized_command_samples", commands.oversized_samples())]);
@@ -201,6 +218,48 @@ async fn main() -> Result<()> {
     drop((state_pub, joints_pub, commands, diag));
     node.close().await;
     Ok(())
+}
+
+/// Says on `/rosout` and `/diagnostics` what the command lease did since the last tick.
+fn report_lease(diag: &ratbot_node::Diagnostics, gait: &mut GaitShell) {
+    for event in gait.take_lease_events() {
+        let status = match event {
+            LeaseEvent::Expired { silent, from_hz } => {
+                tracing::warn!(
+                    silent_s = format!("{silent:.2}"),
+                    "command lease expired: no /gait/command for {silent:.2} s; slowing from {from_hz} Hz to a stand"
+                );
+                Status::warn(
+                    "command_lease",
+                    "expired: standing until the next /gait/command",
+                )
+                .kv("silent_s", format!("{silent:.2}"))
+                .kv("stride_frequency_before", from_hz)
+            }
+            LeaseEvent::Resumed => {
+                tracing::info!(
+                    "command lease renewed: resuming {} Hz",
+                    gait.stride_frequency()
+                );
+                Status::ok("command_lease", "renewed: commands arrive again")
+                    .kv("stride_frequency", gait.stride_frequency())
+            }
+        };
+        let _ = diag.publish([status]);
+    }
+}
+
+/// `off`, `ok` or `expired` with the seconds since the last command.
+fn lease_status(gait: &GaitShell) -> String {
+    let Some(lease) = gait.command_lease() else {
+        return "off".into();
+    };
+    let silent = lease.silent_for(gait.state().time);
+    let state = if lease.expired() { "expired" } else { "ok" };
+    format!(
+        "{state} ({silent:.1} s of {} s since the last command)",
+        lease.length()
+    )
 }
 
 /// Logs and publishes the refusal waiting in `pending` (if any), then clears it.

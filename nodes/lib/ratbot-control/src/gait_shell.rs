@@ -7,6 +7,7 @@ use ratbot_msgs::sensor_msgs::JointState;
 use ratbot_msgs::std_msgs::Header;
 
 use crate::joints::LEG_JOINTS;
+use crate::lease::{CommandLease, LeaseEvent};
 use crate::stamp::time_at;
 
 /// What one gait sub-step publishes.
@@ -24,6 +25,8 @@ pub struct GaitShell {
     state: GaitState,
     stride_frequency: f64,
     origin_ns: i64,
+    lease: Option<CommandLease>,
+    lease_events: Vec<LeaseEvent>,
 }
 
 impl GaitShell {
@@ -36,7 +39,33 @@ impl GaitShell {
             state: GaitState::at_phase(0.0),
             stride_frequency: 0.0,
             origin_ns,
+            lease: None,
+            lease_events: Vec::new(),
         }
+    }
+
+    /// Opts in to a command lease of `length` seconds (see [`crate::lease`]), timed on
+    /// the gait's own time (the sum of the steps, as stamped), starting now.
+    pub fn set_command_lease(&mut self, length: f64, ramp: f64) -> Result<(), String> {
+        self.lease = Some(CommandLease::new(length, ramp, self.state.time)?);
+        Ok(())
+    }
+
+    pub fn command_lease(&self) -> Option<&CommandLease> {
+        self.lease.as_ref()
+    }
+
+    /// A valid command or parameter change arrived now: renews the lease (if any).
+    pub fn command_received(&mut self) {
+        let now = self.state.time;
+        if let Some(e) = self.lease.as_mut().and_then(|l| l.renew(now)) {
+            self.lease_events.push(e);
+        }
+    }
+
+    /// Lease expiries and resumptions since the last call, oldest first.
+    pub fn take_lease_events(&mut self) -> Vec<LeaseEvent> {
+        std::mem::take(&mut self.lease_events)
     }
 
     /// Takes effect from the next step; the phase stays continuous.
@@ -68,9 +97,16 @@ impl GaitShell {
 
     /// Advances by `dt` seconds, with a sub-step landing on every quarter stride.
     pub fn tick(&mut self, dt: f64) -> Vec<GaitStep> {
-        let inputs = GaitInputs {
-            stride_frequency: self.stride_frequency,
+        let stride_frequency = match self.lease.as_mut() {
+            Some(lease) => {
+                let (f, e) =
+                    lease.frequency(self.state.time, self.stride_frequency, self.state.phase, dt);
+                self.lease_events.extend(e);
+                f
+            }
+            None => self.stride_frequency,
         };
+        let inputs = GaitInputs { stride_frequency };
         let steps = gait::step_landing_on_quarters(&self.params, &self.state, &inputs, dt);
         let mut out = Vec::with_capacity(steps.len());
         for (state, output, _) in steps {
@@ -192,5 +228,26 @@ mod tests {
         assert_eq!(g.stride_length(), 0.04);
         g.set_stride_length(0.03).unwrap();
         assert_eq!(g.stride_length(), 0.03);
+    }
+
+    #[test]
+    fn a_lease_stands_the_gait_feet_down_and_a_command_resumes() {
+        let mut g = GaitShell::new(RobotDescription::rat(), 0);
+        g.set_stride_frequency(2.0);
+        g.set_command_lease(0.5, 0.5).unwrap();
+        let steps: Vec<GaitStep> = (0..600).flat_map(|_| g.tick(0.005)).collect();
+        let events = g.take_lease_events();
+        assert!(matches!(events[..], [LeaseEvent::Expired { from_hz, .. }] if from_hz == 2.0));
+        let last = &steps.last().unwrap().state;
+        assert_eq!(last.stride_frequency, 0.0);
+        assert!(last.stance.iter().all(|&s| s), "all feet down");
+        assert!(last.foot_height.iter().all(|&h| h == 0.0));
+        // The frequency never rose while slowing down.
+        let f: Vec<f64> = steps.iter().map(|s| s.state.stride_frequency).collect();
+        assert!(f[100..].windows(2).all(|w| w[1] <= w[0] + 1e-12));
+        g.command_received();
+        assert_eq!(g.take_lease_events(), vec![LeaseEvent::Resumed]);
+        let again = g.tick(0.005);
+        assert_eq!(again.last().unwrap().state.stride_frequency, 2.0);
     }
 }

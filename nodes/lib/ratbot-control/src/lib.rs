@@ -6,10 +6,12 @@
 pub mod command;
 pub mod gait_shell;
 pub mod joints;
+pub mod lease;
 pub mod sizes;
 pub mod spine_shell;
 pub mod stamp;
 
 pub use command::{CommandLimits, CommandRefusal, ValidCommand};
 pub use gait_shell::GaitShell;
+pub use lease::{CommandLease, LeaseEvent};
 pub use spine_shell::{GaitStateRefusal, SpineShell};
