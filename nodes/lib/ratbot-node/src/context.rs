@@ -14,6 +14,25 @@ pub const ENV_DDS_INTERFACES: &str = "RATBOT_DDS_INTERFACES";
 /// Largest domain id ROS 2 accepts (port arithmetic overflows above it).
 pub const MAX_DOMAIN_ID: u16 = 232;
 
+/// Default largest sample any reader of a node reassembles from fragments, bytes. A
+/// larger one is dropped on its first fragment without allocating (patched rustdds, see
+/// `third_party/PATCHES.md`), and a reliable channel moves on past it.
+pub const DEFAULT_MAX_FRAGMENTED_SAMPLE_BYTES: usize = 1 << 20;
+
+static MAX_FRAGMENTED_SAMPLE_BYTES: std::sync::atomic::AtomicUsize =
+    std::sync::atomic::AtomicUsize::new(DEFAULT_MAX_FRAGMENTED_SAMPLE_BYTES);
+
+/// Sets the largest sample this process's readers reassemble (before the next
+/// participant is opened; the recorder raises it).
+pub fn set_max_fragmented_sample_bytes(bytes: usize) {
+    MAX_FRAGMENTED_SAMPLE_BYTES.store(bytes, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The limit [`DdsConfig::create_context`] applies.
+pub fn max_fragmented_sample_bytes() -> usize {
+    MAX_FRAGMENTED_SAMPLE_BYTES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// How to open the DDS participant that backs a node.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct DdsConfig {
@@ -50,6 +69,7 @@ impl DdsConfig {
 
     /// Opens the DDS participant and wraps it in a ros2-client [`Context`].
     pub fn create_context(&self) -> Result<Context> {
+        rustdds::set_max_fragmented_sample_size(max_fragmented_sample_bytes());
         let mut builder = DomainParticipantBuilder::new(check_domain_id(self.domain_id)?);
         if let Some(addrs) = &self.only_addresses {
             builder = builder.with_only_networks(addrs.iter().copied());
