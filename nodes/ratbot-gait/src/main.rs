@@ -12,8 +12,8 @@ use ratbot_core::RobotDescription;
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Rate, Shutdown, Status, Throttle, TickLog,
-    init_logging, names::split_ros_args, qos,
+    NodeArgs, NodeBuilder, ParamDecl, ParamMirror, ParameterValue, Rate, Shutdown, Status,
+    Throttle, TickLog, init_logging, names::split_ros_args, qos,
 };
 
 #[derive(Parser)]
@@ -45,6 +45,9 @@ struct Cli {
     #[arg(long, value_name = "SECONDS", default_value_t = 1.0)]
     command_lease_ramp: f64,
 }
+
+/// Most commands taken from the queue in one go.
+const COMMAND_BATCH: usize = 256;
 
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
@@ -124,6 +127,7 @@ async fn main() -> Result<()> {
     let mut refused = 0u64;
     let mut commanded = 0u64;
     let mut change_log = Throttle::per_second();
+    let mut mirror = ParamMirror::default();
     let mut refusal_log = Throttle::new(Duration::from_millis(200));
     let mut pending_refusal: Option<command::CommandRefusal> = None;
     let mut last_diag = std::time::Instant::now();
@@ -134,47 +138,11 @@ async fn main() -> Result<()> {
     );
 
     loop {
+        // Biased: shutdown, then the control loop's tick, then parameters and commands,
+        // so a flood of commands never delays a tick.
         tokio::select! {
+            biased;
             _ = shutdown.wait() => break,
-            Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
-                // A command's own parameter update comes back here: already in effect.
-                ("stride_frequency", ParameterValue::Double(f)) if *f != gait.stride_frequency() => {
-                    gait.command_received();
-                    gait.set_stride_frequency(*f);
-                    if let Some(held) = change_log.ready() {
-                        tracing::info!(stride_frequency = f, changes_not_logged = held, "stride frequency set by parameter");
-                    }
-                }
-                ("stride_length", ParameterValue::Double(l)) if *l != gait.stride_length() => {
-                    if let Err(e) = gait.set_stride_length(*l) {
-                        tracing::error!("stride_length {l} refused: {e}");
-                    }
-                }
-                _ => {}
-            },
-            (cmd, _) = commands.recv() => match command::validate(&cmd, &limits) {
-                // The same command again changes nothing: no parameter set, no event, no log.
-                // (It does renew the command lease.)
-                Ok(valid) if valid.stride_frequency == gait.stride_frequency() => gait.command_received(),
-                Ok(valid) => {
-                    gait.command_received();
-                    commanded += 1;
-                    if let Some(held) = change_log.ready() {
-                        tracing::info!(stride_frequency = valid.stride_frequency, changes_not_logged = held, "stride frequency commanded");
-                    }
-                    gait.set_stride_frequency(valid.stride_frequency);
-                    // Keep `ros2 param get` truthful.
-                    let _ = node.set_param("stride_frequency", ParameterValue::Double(valid.stride_frequency));
-                }
-                Err(e) => {
-                    refused += 1;
-                    // At most 5 a second; one held back goes out with the next status.
-                    pending_refusal = Some(e);
-                    if let Some(held) = refusal_log.ready() {
-                        report_refusal(&diag, &mut pending_refusal, refused, held, gait.stride_frequency());
-                    }
-                }
-            },
             tick = rate.tick() => {
                 if let Some(log) = &mut tick_log {
                     log.record(&tick);
@@ -187,6 +155,7 @@ async fn main() -> Result<()> {
                         Err(e) => tracing::error!("no leg targets this step: {e}"),
                     }
                 }
+                mirror.flush_due(&node);
                 report_lease(&diag, &mut gait);
                 if last_diag.elapsed() >= Duration::from_secs(1) {
                     last_diag = std::time::Instant::now();
@@ -207,6 +176,60 @@ async fn main() -> Result<()> {
                         .kv("refused_commands", refused)
                         .kv("dropped_command_samples", commands.bad_samples())
                         .kv("oversized_command_samples", commands.oversized_samples())]);
+                }
+            }
+            Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
+                // Our own mirror update coming back: the state already moved on.
+                _ if mirror.is_echo(&ch) => {}
+                // A command's own parameter update comes back here: already in effect.
+                ("stride_frequency", ParameterValue::Double(f)) if *f != gait.stride_frequency() => {
+                    gait.command_received();
+                    gait.set_stride_frequency(*f);
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(stride_frequency = f, changes_not_logged = held, "stride frequency set by parameter");
+                    }
+                }
+                ("stride_length", ParameterValue::Double(l)) if *l != gait.stride_length() => {
+                    if let Err(e) = gait.set_stride_length(*l) {
+                        tracing::error!("stride_length {l} refused: {e}");
+                    }
+                }
+                _ => {}
+            },
+            // A command and whatever else is queued behind it (up to COMMAND_BATCH), in
+            // one go: under a flood each costs a check and a compare, not a trip round
+            // the loop.
+            (first, _) = commands.recv() => {
+                let mut next = Some(first);
+                let mut taken = 0;
+                while let Some(cmd) = next.take() {
+                    taken += 1;
+                    if taken < COMMAND_BATCH {
+                        next = commands.try_recv().map(|(c, _)| c);
+                    }
+                    match command::validate(&cmd, &limits) {
+                        // The same command again changes nothing: no parameter set, no event, no log.
+                        // (It does renew the command lease.)
+                        Ok(valid) if valid.stride_frequency == gait.stride_frequency() => gait.command_received(),
+                        Ok(valid) => {
+                            gait.command_received();
+                            commanded += 1;
+                            if let Some(held) = change_log.ready() {
+                                tracing::info!(stride_frequency = valid.stride_frequency, changes_not_logged = held, "stride frequency commanded");
+                            }
+                            gait.set_stride_frequency(valid.stride_frequency);
+                            // Keep `ros2 param get` truthful (within 100 ms).
+                            mirror.set("stride_frequency", ParameterValue::Double(valid.stride_frequency));
+                        }
+                        Err(e) => {
+                            refused += 1;
+                            // At most 5 a second; one held back goes out with the next status.
+                            pending_refusal = Some(e);
+                            if let Some(held) = refusal_log.ready() {
+                                report_refusal(&diag, &mut pending_refusal, refused, held, gait.stride_frequency());
+                            }
+                        }
+                    }
                 }
             }
         }

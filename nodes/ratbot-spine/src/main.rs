@@ -14,8 +14,8 @@ use ratbot_core::{ControllerKind, RobotDescription};
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState, SpineState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Shutdown, Status, Throttle, init_logging,
-    names::split_ros_args, qos,
+    NodeArgs, NodeBuilder, ParamDecl, ParamMirror, ParameterValue, Shutdown, Status, Throttle,
+    init_logging, names::split_ros_args, qos,
 };
 
 #[derive(Parser)]
@@ -36,6 +36,9 @@ struct Cli {
     #[arg(long, default_value_t = CommandLimits::DEFAULT_MAX_STRIDE_FREQUENCY)]
     max_stride_frequency: f64,
 }
+
+/// Most commands taken from the queue in one go.
+const COMMAND_BATCH: usize = 256;
 
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
@@ -88,9 +91,11 @@ async fn main() -> Result<()> {
     let shutdown = Shutdown::on_signals()?;
     let mut refused = 0u64;
     let mut commanded = 0u64;
+    let mut answered = 0u64;
     let mut bad_states = Throttle::per_second();
     let mut solve_errors = Throttle::per_second();
     let mut change_log = Throttle::per_second();
+    let mut mirror = ParamMirror::default();
     let mut refusal_log = Throttle::new(Duration::from_millis(200));
     let mut pending_refusal: Option<command::CommandRefusal> = None;
     let mut last_diag = Instant::now();
@@ -101,10 +106,38 @@ async fn main() -> Result<()> {
     );
 
     loop {
+        // Biased: shutdown, then gait states (each answered at once), then parameters and
+        // commands, so a flood of commands never delays an answer.
         tokio::select! {
+            biased;
             _ = shutdown.wait() => break,
+            (gs, _) = gait_states.recv() => match spine.on_gait_state(&gs) {
+                Ok(step) => {
+                    if let Some(e) = &step.balance_error
+                        && let Some(held) = solve_errors.ready()
+                    {
+                        tracing::error!(held_back = held, "balance solve failed, aiming at R(t_b) = 0: {e}");
+                        let _ = diag.publish([Status::error("balance", &e.to_string())]);
+                    }
+                    answered += 1;
+                    if let Err(e) = state_pub.publish(step.state) {
+                        tracing::warn!("{e}");
+                    }
+                    if let Err(e) = joint_pub.publish(step.joint) {
+                        tracing::warn!("{e}");
+                    }
+                }
+                Err(e) => {
+                    if let Some(held) = bad_states.ready() {
+                        tracing::error!(held_back = held, "gait state refused: {e}");
+                        let _ = diag.publish([Status::warn("gait_state", &format!("refused: {e}"))]);
+                    }
+                }
+            },
             // A command's own parameter updates come back here: already in effect, silent.
             Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
+                // Our own mirror update coming back: the state already moved on.
+                _ if mirror.is_echo(&ch) => {}
                 ("controller", ParameterValue::String(s)) => {
                     if let Ok(c) = s.parse()
                         && c != spine.controller()
@@ -123,51 +156,45 @@ async fn main() -> Result<()> {
                 }
                 _ => {}
             },
-            (cmd, _) = commands.recv() => match command::validate(&cmd, &limits) {
-                // The same command again changes nothing: no parameter set, no event, no log.
-                Ok(valid) if (valid.controller, valid.amplitude) == (spine.controller(), spine.amplitude()) => {}
-                Ok(valid) => {
-                    commanded += 1;
-                    if let Some(held) = change_log.ready() {
-                        tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, changes_not_logged = held, "spine commanded");
+            // A command and whatever else is queued behind it (up to COMMAND_BATCH), in
+            // one go: under a flood each costs a check and a compare, not a trip round
+            // the loop.
+            (first, _) = commands.recv() => {
+                let mut next = Some(first);
+                let mut taken = 0;
+                while let Some(cmd) = next.take() {
+                    taken += 1;
+                    if taken < COMMAND_BATCH {
+                        next = commands.try_recv().map(|(c, _)| c);
                     }
-                    spine.apply(&valid);
-                    let _ = node.set_param("controller", ParameterValue::String(valid.controller.name().into()));
-                    let _ = node.set_param("spine_amplitude", ParameterValue::Double(valid.amplitude));
-                }
-                Err(e) => {
-                    refused += 1;
-                    // At most 5 a second; one held back goes out with the next status.
-                    pending_refusal = Some(e);
-                    if let Some(held) = refusal_log.ready() {
-                        report_refusal(&diag, &mut pending_refusal, refused, held, &spine);
-                    }
-                }
-            },
-            (gs, _) = gait_states.recv() => match spine.on_gait_state(&gs) {
-                Ok(step) => {
-                    if let Some(e) = &step.balance_error
-                        && let Some(held) = solve_errors.ready()
-                    {
-                        tracing::error!(held_back = held, "balance solve failed, aiming at R(t_b) = 0: {e}");
-                        let _ = diag.publish([Status::error("balance", &e.to_string())]);
-                    }
-                    if let Err(e) = state_pub.publish(step.state) {
-                        tracing::warn!("{e}");
-                    }
-                    if let Err(e) = joint_pub.publish(step.joint) {
-                        tracing::warn!("{e}");
+                    match command::validate(&cmd, &limits) {
+                        // The same command again changes nothing: no parameter set, no event, no log.
+                        Ok(valid) if (valid.controller, valid.amplitude) == (spine.controller(), spine.amplitude()) => {}
+                        Ok(valid) => {
+                            commanded += 1;
+                            if let Some(held) = change_log.ready() {
+                                tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, changes_not_logged = held, "spine commanded");
+                            }
+                            spine.apply(&valid);
+                            // Keep `ros2 param get` truthful (within 100 ms).
+                            mirror.set("controller", ParameterValue::String(valid.controller.name().into()));
+                            mirror.set("spine_amplitude", ParameterValue::Double(valid.amplitude));
+                        }
+                        Err(e) => {
+                            refused += 1;
+                            // At most 5 a second; one held back goes out with the next status.
+                            pending_refusal = Some(e);
+                            if let Some(held) = refusal_log.ready() {
+                                report_refusal(&diag, &mut pending_refusal, refused, held, &spine);
+                            }
+                        }
                     }
                 }
-                Err(e) => {
-                    if let Some(held) = bad_states.ready() {
-                        tracing::error!(held_back = held, "gait state refused: {e}");
-                        let _ = diag.publish([Status::warn("gait_state", &format!("refused: {e}"))]);
-                    }
-                }
-            },
-            _ = tokio::time::sleep(Duration::from_millis(250)) => {}
+            }
+            // Wakes at least every 250 ms (100 ms while a parameter update waits).
+            _ = tokio::time::sleep(Duration::from_millis(if mirror.is_pending() { 100 } else { 250 })) => {}
         }
+        mirror.flush_due(&node);
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
             if pending_refusal.is_some() {
@@ -177,6 +204,7 @@ async fn main() -> Result<()> {
             let _ = diag.publish([Status::ok("spine", "running")
                 .kv("controller", spine.controller().name())
                 .kv("amplitude", spine.amplitude())
+                .kv("gait_states_answered", answered)
                 .kv("changes_commanded", commanded)
                 .kv("refused_commands", refused)
                 .kv("undecodable_gait_states", gait_states.bad_samples())

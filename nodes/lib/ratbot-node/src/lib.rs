@@ -36,7 +36,7 @@ pub use diagnostics::{Diagnostics, Status};
 pub use error::{NodeError, Result};
 pub use names::NodeArgs;
 pub use node::{NodeBuilder, RatNode};
-pub use params::{ParamChange, ParamDecl, Params};
+pub use params::{ParamChange, ParamDecl, ParamMirror, Params};
 pub use pubsub::{TypedPublisher, TypedSubscription};
 pub use rate::{BlockingRate, Rate, Tick, TickLog};
 pub use rosout::init_logging;

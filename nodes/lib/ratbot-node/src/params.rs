@@ -327,6 +327,64 @@ impl Params {
     }
 }
 
+/// Keeps parameters in step with state a node changes itself (a command sets what a
+/// parameter also sets), at most once per interval: under a flood of changing commands
+/// the node sets each parameter, and publishes `/parameter_events`, at most 10 times a
+/// second (the latest value), instead of once per command.
+#[derive(Debug)]
+pub struct ParamMirror {
+    interval: std::time::Duration,
+    last: Option<std::time::Instant>,
+    pending: BTreeMap<String, ParameterValue>,
+    sent: BTreeMap<String, ParameterValue>,
+}
+
+impl Default for ParamMirror {
+    fn default() -> Self {
+        Self::new(std::time::Duration::from_millis(100))
+    }
+}
+
+impl ParamMirror {
+    /// At most one update per parameter per `interval`.
+    pub fn new(interval: std::time::Duration) -> Self {
+        Self {
+            interval,
+            last: None,
+            pending: BTreeMap::new(),
+            sent: BTreeMap::new(),
+        }
+    }
+    /// `name` should become `value` (replacing a value still pending).
+    pub fn set(&mut self, name: &str, value: ParameterValue) {
+        self.pending.insert(name.to_string(), value);
+    }
+    /// Whether an update is waiting.
+    pub fn is_pending(&self) -> bool {
+        !self.pending.is_empty()
+    }
+    /// Sets what is pending if the interval has passed since the last update.
+    pub fn flush_due(&mut self, node: &crate::RatNode) {
+        if self.pending.is_empty() || self.last.is_some_and(|t| t.elapsed() < self.interval) {
+            return;
+        }
+        self.last = Some(std::time::Instant::now());
+        for (name, value) in std::mem::take(&mut self.pending) {
+            match node.set_param(&name, value.clone()) {
+                Ok(()) => {
+                    self.sent.insert(name, value);
+                }
+                Err(e) => tracing::warn!("parameter {name} not updated: {e}"),
+            }
+        }
+    }
+    /// Whether a change notification is this mirror's own last update coming back (the
+    /// state already moved on, or already is that value): the node should ignore it.
+    pub fn is_echo(&self, change: &ParamChange) -> bool {
+        self.sent.get(&change.name) == Some(&change.value)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
