@@ -14,7 +14,9 @@ use clap::Parser;
 use ratbot_bag::{BagWriter, ChannelId, RATBOT_METADATA, SplitPolicy, TopicSpec, WriterOptions};
 use ratbot_node::ros2_client::QosProfile;
 use ratbot_node::ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, init_logging, names::split_ros_args};
+use ratbot_node::{
+    Diagnostics, NodeArgs, NodeBuilder, Shutdown, Status, init_logging, names::split_ros_args,
+};
 use rustdds::{GUID, QosPolicies, TopicKind};
 use tokio::sync::mpsc;
 
@@ -56,6 +58,88 @@ struct Cli {
     /// Measure the write path against the plain mcap writer and exit.
     #[arg(long)]
     bench: bool,
+    /// Largest sample recorded, bytes; a larger one is dropped as it arrives (on its
+    /// first fragment), so one huge sample cannot stall a topic or the recorder's memory.
+    #[arg(long, default_value_t = ratbot_node::context::DEFAULT_MAX_FRAGMENTED_SAMPLE_BYTES)]
+    max_sample_bytes: usize,
+}
+
+/// Where the samples go, and what happened to writing.
+struct Sink {
+    writer: Option<BagWriter>,
+    /// Why writing stopped (a full disk, a write error): from then on nothing is written,
+    /// the file keeps what was flushed, and /diagnostics says so until the recorder stops.
+    failure: Option<String>,
+    /// Samples that arrived after writing stopped.
+    lost: u64,
+}
+
+impl Sink {
+    fn fail(&mut self, what: &str, e: &dyn std::error::Error, diag: &Diagnostics) {
+        if self.failure.is_some() {
+            return;
+        }
+        let file = self
+            .writer
+            .as_ref()
+            .and_then(|w| w.paths().last().cloned())
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        // The whole chain: the OS's reason ("No space left on device") is at its end.
+        let mut why = format!("{what}: {e}");
+        let mut source = e.source();
+        let mut last = e.to_string();
+        while let Some(s) = source {
+            let text = s.to_string();
+            if text != last {
+                why.push_str(&format!(": {text}"));
+            }
+            last = text;
+            source = s.source();
+        }
+        tracing::error!(
+            "recording stopped, {why}; {file} keeps what was flushed before (`ratbot-bag recover {file} -o FIXED.mcap` saves it); still running so that this is seen, stop with Ctrl-C"
+        );
+        // Dropping the writer would try to write the summary to the full disk: forget the
+        // half-written chunk instead; the file on disk ends with the last good flush.
+        if let Some(w) = self.writer.take() {
+            std::mem::forget(w);
+        }
+        self.failure = Some(why);
+        publish_status(diag, self, None);
+    }
+
+    fn store(&mut self, s: Sample, stats: &mut [TopicStats], diag: &Diagnostics) {
+        if let Some(st) = stats.get_mut(s.channel) {
+            st.note(s.writer, s.sequence, s.bytes.len());
+        }
+        let Some(w) = self.writer.as_mut() else {
+            self.lost += 1;
+            return;
+        };
+        if let Err(e) = w.write(s.channel, s.log_time, s.publish_time, &s.bytes) {
+            self.lost += 1;
+            self.fail("cannot write", &e, diag);
+        }
+    }
+}
+
+/// One `/diagnostics` status for the recorder: OK with counts, or ERROR with the reason
+/// writing stopped.
+fn publish_status(diag: &Diagnostics, sink: &Sink, totals: Option<(u64, u64, usize)>) {
+    let status = match &sink.failure {
+        Some(why) => Status::error("recording", &format!("stopped: {why}"))
+            .kv("lost_after_failure", sink.lost),
+        None => Status::ok("recording", "writing"),
+    };
+    let status = match totals {
+        Some((messages, drops, topics)) => status
+            .kv("messages", messages)
+            .kv("dropped", drops)
+            .kv("topics", topics),
+        None => status,
+    };
+    let _ = diag.publish([status]);
 }
 
 /// One received sample on its way to the file.
@@ -149,16 +233,23 @@ async fn main() -> Result<()> {
         .map(|t| format!("/{}", t.trim_start_matches('/')))
         .collect();
 
-    let node = NodeBuilder::new("ratbot_record")
+    ratbot_node::context::set_max_fragmented_sample_bytes(cli.max_sample_bytes);
+    let mut node = NodeBuilder::new("ratbot_record")
         .args(&cli.node)
         .rosout(false)
         .build()?;
+    let diag = node.diagnostics()?;
     let dp = node.context().domain_participant();
     let subscriber = dp
         .create_subscriber(&QosPolicies::builder().build())
         .context("DDS subscriber")?;
-    let mut writer = BagWriter::create(&output, options)
+    let writer = BagWriter::create(&output, options)
         .with_context(|| format!("cannot create {}", output.display()))?;
+    let mut sink = Sink {
+        writer: Some(writer),
+        failure: None,
+        lost: 0,
+    };
     let shutdown = Shutdown::on_signals()?;
     let (tx, mut rx) = mpsc::channel::<Sample>(65_536);
 
@@ -170,6 +261,7 @@ async fn main() -> Result<()> {
     let mut tasks = Vec::new();
     let mut poll = tokio::time::interval(Duration::from_millis(200));
     let mut flush = tokio::time::interval(Duration::from_millis(250));
+    let mut status = tokio::time::interval(Duration::from_secs(1));
     let deadline = cli.duration.map(|d| started + Duration::from_secs_f64(d));
     tracing::info!(file = %output.display(), "recording");
 
@@ -193,7 +285,8 @@ async fn main() -> Result<()> {
                     if !explicit.is_empty() && !explicit.contains(&topic) {
                         continue;
                     }
-                    match subscribe(&dp, &subscriber, &mut writer, &topic, &seen, cli.queue, tx.clone(), stats.len()) {
+                    let Some(writer) = sink.writer.as_mut() else { continue };
+                    match subscribe(&dp, &subscriber, writer, &topic, &seen, cli.queue, tx.clone(), stats.len()) {
                         Ok((ch, task)) => {
                             tracing::info!(%topic, r#type = seen.ros_type.as_deref().unwrap_or(""), reliable = request_for(&seen.offers).reliable, "recording topic");
                             subscribed.insert(topic, ch);
@@ -208,19 +301,24 @@ async fn main() -> Result<()> {
                 }
             }
             Some(s) = rx.recv() => {
-                if let Some(st) = stats.get_mut(s.channel) {
-                    st.note(s.writer, s.sequence, s.bytes.len());
-                }
-                writer.write(s.channel, s.log_time, s.publish_time, &s.bytes)?;
+                sink.store(s, &mut stats, &diag);
                 // Drain what is queued without going back through select.
                 while let Ok(s) = rx.try_recv() {
-                    if let Some(st) = stats.get_mut(s.channel) {
-                        st.note(s.writer, s.sequence, s.bytes.len());
-                    }
-                    writer.write(s.channel, s.log_time, s.publish_time, &s.bytes)?;
+                    sink.store(s, &mut stats, &diag);
                 }
             }
-            _ = flush.tick() => writer.flush_if_due()?,
+            _ = flush.tick() => {
+                if let Some(w) = sink.writer.as_mut()
+                    && let Err(e) = w.flush_if_due()
+                {
+                    sink.fail("cannot flush", &e, &diag);
+                }
+            }
+            _ = status.tick() => {
+                let total: u64 = stats.iter().map(|s| s.messages).sum();
+                let drops: u64 = stats.iter().map(|s| s.drops).sum();
+                publish_status(&diag, &sink, Some((total, drops, subscribed.len())));
+            }
         }
     }
     for t in &tasks {
@@ -228,12 +326,21 @@ async fn main() -> Result<()> {
     }
     // What the reader tasks queued before they stopped still goes in the file.
     while let Ok(s) = rx.try_recv() {
-        if let Some(st) = stats.get_mut(s.channel) {
-            st.note(s.writer, s.sequence, s.bytes.len());
-        }
-        writer.write(s.channel, s.log_time, s.publish_time, &s.bytes)?;
+        sink.store(s, &mut stats, &diag);
     }
-    let files = writer.finish()?;
+    let files = match sink.writer.take() {
+        Some(w) => {
+            let paths = w.paths().to_vec();
+            match w.finish() {
+                Ok(files) => files,
+                Err(e) => {
+                    sink.fail("cannot finish the file", &e, &diag);
+                    paths
+                }
+            }
+        }
+        None => Vec::new(),
+    };
     for t in tasks {
         let _ = t.await;
     }
@@ -263,9 +370,15 @@ async fn main() -> Result<()> {
         },
         names.join(" ")
     );
-    drop(subscriber);
+    drop((subscriber, diag));
     node.close().await;
-    Ok(())
+    match sink.failure {
+        Some(why) => bail!(
+            "recording stopped early: {why}; {} samples arrived after that",
+            sink.lost
+        ),
+        None => Ok(()),
+    }
 }
 
 /// Adds the topic to the bag and starts a task that forwards its raw samples.
