@@ -1,5 +1,5 @@
 //! Prints one closed-loop twin run as CSV (every 10th step):
-//! `cargo run --release -p ratbot-twin --features mujoco --example trace -- CONTROLLER HZ SECONDS [SEED] [ROBOT.toml]`
+//! `cargo run --release -p ratbot-twin --features mujoco --example twin_trace -- CONTROLLER HZ SECONDS [SEED] [ROBOT.toml]`
 use ratbot_core::RobotDescription;
 use ratbot_core::spine::ControllerKind;
 use ratbot_sim::SimParams;
