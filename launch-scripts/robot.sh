@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # robot.sh: bring-up on the real robot. Starts ratbot-gait + ratbot-spine +
 # ratbot-servo-bridge + ratbot-record (every topic to LOG_DIR/robot.mcap) (+ ratbot-imu when
-# configured), one log per node, and stops them all on Ctrl-C / SIGTERM or as soon as any one dies (saying which).
+# configured, + ratbot-viz when built: the robot for viewers on /robot_description and /tf), one log per node, and stops them all on Ctrl-C / SIGTERM or as soon as any one dies (saying which).
 # The servo bridge is stopped LAST, so torque goes off only after the controllers are gone.
 #
 # usage: launch-scripts/robot.sh --servo-map FILE [options]
@@ -89,6 +89,12 @@ if [ "$record" = 1 ]; then
   else
     echo "robot.sh: $bin_dir/ratbot-record missing; running WITHOUT a recording" >&2
   fi
+fi
+# The robot for viewers (URDF on /robot_description, /tf from /joint_states and the IMU).
+if [ -x "$bin_dir/ratbot-viz" ]; then
+  RATBOT_RT_PRIORITY=0
+  start ratbot-viz
+  RATBOT_RT_PRIORITY=$rt_priority
 fi
 if [ -x "$bin_dir/ratbot-imu" ] && [ -n "$imu_config" ]; then
   # shellcheck disable=SC2086
