@@ -216,9 +216,14 @@ async fn main() -> Result<()> {
                     let extra = faults.at(out.time).extra_imu_noise;
                     publish_or_log(&imu_pub, convert::imu(&out, &params, extra, t));
                 }
-                publish_or_log(&odom_pub, convert::odometry(&out, model.stance_height, t));
+                // The trunk's pose: the twin's own (x, y, height), the reduced model's walked x.
+                let trunk = sim.trunk_pose(&out, model.stance_height);
+                let mut odom = convert::odometry(&out, model.stance_height, t);
+                let p = trunk.translation.vector;
+                (odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z) = (p.x, p.y, p.z);
+                publish_or_log(&odom_pub, odom);
                 if let Some(v) = viz.as_mut() {
-                    v.publish(&out, &sim.trunk_pose(&out, model.stance_height), t);
+                    v.publish(&out, &trunk, t);
                 }
 
                 if last_diag.elapsed() >= Duration::from_secs(1) {
