@@ -496,6 +496,33 @@ async fn oversized_samples_are_refused_and_every_channel_keeps_delivering() {
             "{node} does not count oversized samples ({key})"
         );
     }
+    // A /joint_commands under the size limit naming 200 joints the mock does not have:
+    // refused, and summarised in a status of bounded size.
+    let _ = joint_pub.publish(joint_flood(200));
+    let summary = recv_until(&diags, WAIT, |d| {
+        d.status
+            .iter()
+            .any(|s| s.name == "ratbot_mock: joint_commands" && s.message.contains("200 joints"))
+    })
+    .await
+    .expect("no refusal summary from the mock");
+    let status = summary
+        .status
+        .iter()
+        .find(|s| s.name == "ratbot_mock: joint_commands")
+        .unwrap();
+    let named = status.values.iter().find(|kv| kv.key == "joints").unwrap();
+    eprintln!(
+        "mock's refusal: {} | joints = {}",
+        status.message, named.value
+    );
+    assert!(
+        named.value.starts_with("200: no_such_joint_000000, "),
+        "{}",
+        named.value
+    );
+    assert!(named.value.ends_with(" and 195 more"), "{}", named.value);
+    assert!(status.message.len() <= ratbot_node::diagnostics::MAX_MESSAGE_BYTES);
     // ... and every channel still delivers to the subscribers that were there before,
     // several seconds on.
     tokio::time::sleep(Duration::from_secs(3)).await;

@@ -18,11 +18,15 @@ pub const MAX_STATUSES: usize = 8;
 pub const MAX_VALUES: usize = 16;
 /// Longest status message, bytes (cut with a note of the length).
 pub const MAX_MESSAGE_BYTES: usize = 512;
-/// Longest status name, hardware id, key or value, bytes.
+/// Longest status name or hardware id, bytes.
 pub const MAX_FIELD_BYTES: usize = 128;
+/// Longest key, bytes.
+pub const MAX_KEY_BYTES: usize = 64;
+/// Longest value, bytes (room for a [`crate::bounded::summarize`] summary).
+pub const MAX_VALUE_BYTES: usize = 256;
 /// What the limits above add up to: no `/diagnostics` message of ours serializes to more
 /// (checked by a test with every field at its limit).
-pub const MAX_ARRAY_BYTES: usize = 48 * 1024;
+pub const MAX_ARRAY_BYTES: usize = 56 * 1024;
 
 /// Severity of a status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -151,8 +155,8 @@ fn bounded_array(
                         MAX_VALUES
                     })
                     .map(|(key, value)| KeyValue {
-                        key: truncate(&key, MAX_FIELD_BYTES),
-                        value: truncate(&value, MAX_FIELD_BYTES),
+                        key: truncate(&key, MAX_KEY_BYTES),
+                        value: truncate(&value, MAX_VALUE_BYTES),
                     })
                     .collect();
                 if dropped > 0 {
