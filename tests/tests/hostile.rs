@@ -649,3 +649,143 @@ async fn a_reader_survives_a_huge_fragmented_sample() {
         "the channel stopped delivering after a huge sample: {got} of {sent_after}"
     );
 }
+
+/// One RTPS message holding one DATA_FRAG submessage (RTPS 2.4, 8.3.7.3, little endian):
+/// fragment `frag` (1-based) of `frag_size` bytes of a sample that claims `sample_size`.
+fn data_frag(
+    writer: [u8; 16],
+    reader_entity: [u8; 4],
+    sn: i64,
+    frag: u32,
+    frag_size: u16,
+    sample_size: u32,
+) -> Vec<u8> {
+    let mut m = Vec::new();
+    m.extend_from_slice(b"RTPS");
+    m.extend_from_slice(&[2, 4, 0x01, 0x12]);
+    m.extend_from_slice(&writer[..12]);
+    let mut body = Vec::new();
+    body.extend_from_slice(&0u16.to_le_bytes()); // extraFlags
+    body.extend_from_slice(&28u16.to_le_bytes()); // octetsToInlineQos
+    body.extend_from_slice(&reader_entity);
+    body.extend_from_slice(&writer[12..]);
+    body.extend_from_slice(&((sn >> 32) as i32).to_le_bytes());
+    body.extend_from_slice(&(sn as u32).to_le_bytes());
+    body.extend_from_slice(&frag.to_le_bytes());
+    body.extend_from_slice(&1u16.to_le_bytes()); // fragmentsInSubmessage
+    body.extend_from_slice(&frag_size.to_le_bytes());
+    body.extend_from_slice(&sample_size.to_le_bytes());
+    if frag == 1 {
+        body.extend_from_slice(&[0, 1, 0, 0]); // CDR_LE encapsulation
+        body.resize(body.len() + frag_size as usize - 4, 0xAB);
+    } else {
+        body.resize(body.len() + frag_size as usize, 0xAB);
+    }
+    m.push(0x16); // DATA_FRAG
+    m.push(0x01); // little endian
+    m.extend_from_slice(&(body.len() as u16).to_le_bytes());
+    m.extend_from_slice(&body);
+    m
+}
+
+/// A hostile machine sends forged DATA_FRAGs straight to the gait's `/gait/command`
+/// reader: samples that claim 1 GiB (from a writer the gait never matched, and from one
+/// it did), and a sample under the limit whose fragments keep coming and never complete.
+/// The gait allocates none of the huge ones, holds a bounded amount for the endless one,
+/// and goes on following valid commands.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn forged_fragments_allocate_nothing_and_the_node_goes_on() {
+    let _serial = SERIAL.lock().await;
+    let domain = 175;
+    let mut gait = NodeProcess::start("ratbot-gait", domain, &["--stride-frequency", "1.3"]);
+    let mut c = client("t_forged", domain);
+    let states = c
+        .subscription::<GaitState>("/gait/state", qos::reliable())
+        .unwrap();
+    let p = c
+        .publisher::<GaitCommand>("/gait/command", qos::reliable())
+        .unwrap();
+    assert!(p.wait_for_subscribers(c.ros_node(), 1, WAIT).await);
+    let dp = c.context().domain_participant();
+    let reader = dp
+        .discovered_readers()
+        .into_iter()
+        .find(|r| r.subscription_topic_data.topic_name() == "rt/gait/command")
+        .expect("the gait's /gait/command reader is discovered");
+    let target = reader
+        .reader_proxy
+        .unicast_locator_list
+        .iter()
+        .filter(|l| l.is_udp())
+        .map(|l| std::net::SocketAddr::from(*l))
+        .find(|a| a.is_ipv4())
+        .expect("an IPv4 unicast locator");
+    let reader_entity = reader.reader_proxy.remote_reader_guid.to_bytes();
+    let reader_entity: [u8; 4] = reader_entity[12..].try_into().unwrap();
+    let matched = p.raw().guid().to_bytes();
+    let mut forged = matched;
+    forged[..12].copy_from_slice(b"hostile-peer");
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let rss0 = gait.rss_bytes();
+    // 200 samples of 1 GiB from each writer: unpatched, each first fragment allocated and
+    // zeroed its 1 GiB (128 kept per writer).
+    for k in 0..200i64 {
+        for (w, base) in [(forged, 1_000_000i64), (matched, 2_000_000)] {
+            sock.send_to(
+                &data_frag(w, reader_entity, base + k, 1, 1024, 1 << 30),
+                target,
+            )
+            .unwrap();
+        }
+        if k % 20 == 0 {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+    // An endless sample under the 1 MiB limit: 900 kB, fragments 1..879 of 880 for 2 s.
+    for f in 1..880u32 {
+        sock.send_to(
+            &data_frag(matched, reader_entity, 3_000_000, f, 1024, 900_000),
+            target,
+        )
+        .unwrap();
+        if f % 40 == 0 {
+            tokio::time::sleep(Duration::from_millis(90)).await;
+        }
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let rss1 = gait.rss_bytes();
+    eprintln!(
+        "gait RSS {:.1} MB before 400 forged 1 GiB samples and an endless 900 kB one, {:.1} MB after",
+        rss0 as f64 / MB,
+        rss1 as f64 / MB
+    );
+    gait.assert_running();
+    assert!(
+        (rss1 as f64 - rss0 as f64) < 16.0 * MB,
+        "the gait grew {:.1} MB",
+        (rss1 as f64 - rss0 as f64) / MB
+    );
+    // Still following valid commands from the writer whose identity was forged.
+    let deadline = Instant::now() + WAIT;
+    loop {
+        p.publish(cmd(2.3, GaitCommand::BALANCE_SPINE, 0.3))
+            .unwrap();
+        if recv_until(&states, Duration::from_millis(100), |s| {
+            s.stride_frequency == 2.3
+        })
+        .await
+        .is_some()
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the gait no longer follows /gait/command"
+        );
+    }
+    assert!(
+        gait.log_text().contains("over the limit"),
+        "no WARN about the dropped samples"
+    );
+}
