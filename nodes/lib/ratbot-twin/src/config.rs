@@ -109,6 +109,15 @@ pub struct ContactConfig {
     pub friction: [f64; 3],
     /// MuJoCo's `impratio` (with the elliptic cone): higher makes sticking firmer.
     pub impratio: f64,
+    /// MuJoCo's contact dimensionality of the feet: 3 (sliding friction only, MuJoCo's
+    /// default), 4 (+ torsional) or 6 (+ rolling: `friction[2]`, in metres, then acts like
+    /// a pad of that half-width resisting the foot rolling over).
+    #[serde(default = "default_condim")]
+    pub condim: u32,
+}
+
+fn default_condim() -> u32 {
+    3
 }
 
 impl TwinConfig {
@@ -198,6 +207,12 @@ impl TwinConfig {
             positive(&format!("twin.contact.friction[{i}]"), *v)?;
         }
         positive("twin.contact.impratio", c.impratio)?;
+        if ![3, 4, 6].contains(&c.condim) {
+            return invalid(
+                "twin.contact.condim",
+                format!("must be 3, 4 or 6, got {}", c.condim),
+            );
+        }
 
         crate::mjcf::Layout::new(robot, self).map(|_| ())
     }

@@ -411,7 +411,7 @@ fn write_leg(
          <joint name=\"{name}_knee\" type=\"hinge\" axis=\"0 -1 0\" range=\"{} {}\" damping=\"{damping}\" armature=\"{}\"/>\n\
          <inertial pos=\"0 0 {}\" mass=\"{}\" diaginertia=\"{}\"/>\n\
          <geom type=\"capsule\" fromto=\"0 0 0 0 0 {}\" size=\"0.0025\" contype=\"0\" conaffinity=\"0\" mass=\"0\"/>\n\
-         <geom name=\"{name}_foot\" type=\"sphere\" pos=\"0 0 {}\" size=\"{r}\" friction=\"{} {} {}\" contype=\"1\" conaffinity=\"0\" mass=\"0\" rgba=\"0.2 0.2 0.2 1\"/>\n\
+         <geom name=\"{name}_foot\" type=\"sphere\" pos=\"0 0 {}\" size=\"{r}\" condim=\"{}\" friction=\"{} {} {}\" contype=\"1\" conaffinity=\"0\" mass=\"0\" rgba=\"0.2 0.2 0.2 1\"/>\n\
          <site name=\"{name}_foot\" pos=\"0 0 {}\" size=\"0.002\"/>\n\
          </body>\n</body>",
         v3(at),
@@ -431,6 +431,7 @@ fn write_leg(
         rod(m.shank, l.shank),
         -l.shank,
         -l.shank,
+        cfg.contact.condim,
         fr[0],
         fr[1],
         fr[2],

@@ -90,6 +90,10 @@ fn refusals_name_the_field() {
         ),
         (("impratio = 3.0", "impratio = 3.0\nnoslip = 5"), "noslip"),
         (("timestep = 0.002", "timestep = 0.05"), "twin.timestep"),
+        (
+            ("impratio = 3.0", "impratio = 3.0\ncondim = 5"),
+            "twin.contact.condim",
+        ),
         // So light a front body cannot bring the CoM forward to cx.
         (("front = 0.24", "front = 0.01"), "body.cx"),
         // A leg that cannot reach the ground from the stance height.
