@@ -784,8 +784,10 @@ async fn forged_fragments_allocate_nothing_and_the_node_goes_on() {
             "the gait no longer follows /gait/command"
         );
     }
+    let warned = gait.log_text().matches("over the limit").count();
+    assert!(warned >= 1, "no WARN about the dropped samples");
     assert!(
-        gait.log_text().contains("over the limit"),
-        "no WARN about the dropped samples"
+        warned <= 5,
+        "{warned} WARN lines for 200 dropped samples in about 3 s"
     );
 }
