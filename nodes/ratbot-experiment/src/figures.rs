@@ -23,6 +23,7 @@ fn colour(c: ControllerKind) -> RGBColor {
         ControllerKind::NonSpine => RGBColor(0x4c, 0x72, 0xb0),
         ControllerKind::Spine => RGBColor(0xdd, 0x84, 0x52),
         ControllerKind::BalanceSpine => RGBColor(0x55, 0xa8, 0x68),
+        ControllerKind::AdaptiveBalanceSpine => RGBColor(0x81, 0x72, 0xb3),
     }
 }
 
@@ -161,7 +162,7 @@ fn angles<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &[Cell]) -> 
             .y_desc("degrees")
             .draw()
             .map_err(e)?;
-        for k in ControllerKind::ALL {
+        for k in ControllerKind::PAPER {
             let col = colour(k);
             let mine: Vec<&Cell> = cells.iter().filter(|c| c.controller == k).collect();
             let mut band: Vec<(f64, f64)> = mine
@@ -403,7 +404,7 @@ fn velocity<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &[Cell]) -
         .y_desc("m/s")
         .draw()
         .map_err(e)?;
-    for k in ControllerKind::ALL {
+    for k in ControllerKind::PAPER {
         let col = colour(k);
         let mine: Vec<&Cell> = cells.iter().filter(|c| c.controller == k).collect();
         let mut band: Vec<(f64, f64)> = mine.iter().map(|c| (c.frequency, c.speed.max)).collect();

@@ -79,7 +79,7 @@ pub fn summary_markdown(cfg: &SweepConfig, cells: &[Cell]) -> String {
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in &cfg.frequencies {
-        for c in ControllerKind::ALL {
+        for c in ControllerKind::PAPER {
             let Some(cell) = cells
                 .iter()
                 .find(|x| x.controller == c && x.frequency == *f)

@@ -33,7 +33,7 @@ pub struct RunRow {
 
 pub fn specs(cfg: &SweepConfig) -> Vec<(ControllerKind, u32, u32, RunSpec)> {
     let mut out = Vec::new();
-    for controller in ControllerKind::ALL {
+    for controller in ControllerKind::PAPER {
         for (m, &f) in cfg.frequencies.iter().enumerate() {
             for repeat in 0..cfg.repeats {
                 let m = m as u32;
@@ -127,7 +127,7 @@ impl Stat {
 
 pub fn cells(cfg: &SweepConfig, rows: &[RunRow]) -> Vec<Cell> {
     let mut out = Vec::new();
-    for controller in ControllerKind::ALL {
+    for controller in ControllerKind::PAPER {
         for (m, &frequency) in cfg.frequencies.iter().enumerate() {
             let rs: Vec<&RunRow> = rows
                 .iter()

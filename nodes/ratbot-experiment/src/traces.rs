@@ -141,7 +141,7 @@ pub fn foot_trace(
     let f = 1.3;
     let geo = robot.geometry();
     let mut per_controller = Vec::new();
-    for c in ControllerKind::ALL {
+    for c in ControllerKind::PAPER {
         let mut pts = Vec::new();
         run(robot, model, &spec(c, f, seed, 5.0, dt), |s| {
             if (4.0..5.0).contains(&s.gait_phase) {

@@ -147,7 +147,7 @@ struct TwinCell {
 
 fn twin_cells(cfg: &SweepConfig, rows: &[TwinRow]) -> Vec<TwinCell> {
     let mut out = Vec::new();
-    for controller in ControllerKind::ALL {
+    for controller in ControllerKind::PAPER {
         for (m, &frequency) in cfg.frequencies.iter().enumerate() {
             let rs: Vec<&TwinRow> = rows
                 .iter()
@@ -208,7 +208,7 @@ pub fn summary_markdown(
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in &cfg.frequencies {
-        for c in ControllerKind::ALL {
+        for c in ControllerKind::PAPER {
             if let Some(t) = tc.iter().find(|t| t.controller == c && t.frequency == *f) {
                 let _ = writeln!(
                     s,
@@ -373,7 +373,7 @@ pub fn foot_path(
     let f = 1.3;
     let (from, to) = (3.0, 5.0);
     let mut per_controller = Vec::new();
-    for c in ControllerKind::ALL {
+    for c in ControllerKind::PAPER {
         let spec = RunSpec {
             controller: c,
             stride_frequency: f,

@@ -4,6 +4,7 @@
 //! Pure: no I/O, no clock. Every step function takes its state, its inputs and the time
 //! step, and returns the next state and its outputs, so a replay gives the same bits.
 
+pub mod adaptive;
 pub mod balance;
 pub mod gait;
 pub mod geometry;

@@ -88,6 +88,14 @@ pub struct SpineConfig {
     pub limits: [f64; 2],
     pub phi: f64,
     pub amplitude_rate: f64,
+    /// The spine servo's lag (first-order time constant), s: where the adaptive
+    /// controller's estimate starts.
+    #[serde(default = "default_servo_lag")]
+    pub servo_lag: f64,
+}
+
+fn default_servo_lag() -> f64 {
+    1.0 / 30.0
 }
 
 impl RobotDescription {
@@ -210,6 +218,13 @@ impl RobotDescription {
         non_negative("spine.alpha", s.alpha)?;
         finite("spine.phi", s.phi)?;
         positive("spine.amplitude_rate", s.amplitude_rate)?;
+        non_negative("spine.servo_lag", s.servo_lag)?;
+        if s.servo_lag > 0.2 {
+            return invalid(
+                "spine.servo_lag",
+                format!("must be at most 0.2 s, got {}", s.servo_lag),
+            );
+        }
         if s.alpha > s.limits[1] || -s.alpha < s.limits[0] {
             return invalid(
                 "spine.alpha",

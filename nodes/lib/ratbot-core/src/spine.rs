@@ -31,10 +31,20 @@ pub enum ControllerKind {
     NonSpine,
     Spine,
     BalanceSpine,
+    /// Beyond the paper: balance-spine with lag compensation and the CoM estimated from the
+    /// IMU ([`crate::adaptive`]). Its phase law is balance-spine's.
+    AdaptiveBalanceSpine,
 }
 
 impl ControllerKind {
-    pub const ALL: [ControllerKind; 3] = [
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::NonSpine,
+        ControllerKind::Spine,
+        ControllerKind::BalanceSpine,
+        ControllerKind::AdaptiveBalanceSpine,
+    ];
+    /// The paper's three.
+    pub const PAPER: [ControllerKind; 3] = [
         ControllerKind::NonSpine,
         ControllerKind::Spine,
         ControllerKind::BalanceSpine,
@@ -45,12 +55,22 @@ impl ControllerKind {
             ControllerKind::NonSpine => "non-spine",
             ControllerKind::Spine => "spine",
             ControllerKind::BalanceSpine => "balance-spine",
+            ControllerKind::AdaptiveBalanceSpine => "adaptive-balance-spine",
         }
     }
 
-    /// The `GaitCommand` constant (NON_SPINE=0, SPINE=1, BALANCE_SPINE=2).
+    /// The `GaitCommand` constant (NON_SPINE=0, SPINE=1, BALANCE_SPINE=2,
+    /// ADAPTIVE_BALANCE_SPINE=3).
     pub fn code(self) -> u8 {
         self as u8
+    }
+
+    /// Balance-spine's phase law (balance-spine and its adaptive version).
+    pub fn is_balance(self) -> bool {
+        matches!(
+            self,
+            ControllerKind::BalanceSpine | ControllerKind::AdaptiveBalanceSpine
+        )
     }
 
     pub fn from_code(code: u8) -> Option<Self> {
@@ -64,7 +84,11 @@ impl std::str::FromStr for ControllerKind {
         ControllerKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown controller `{s}` (non-spine, spine, balance-spine)"))
+            .ok_or_else(|| {
+                format!(
+                    "unknown controller `{s}` (non-spine, spine, balance-spine, adaptive-balance-spine)"
+                )
+            })
     }
 }
 
@@ -145,7 +169,7 @@ fn settled_amplitude(inputs: &SpineInputs) -> f64 {
 fn boundary_target(inputs: &SpineInputs, b: i64) -> f64 {
     match inputs.controller {
         ControllerKind::Spine | ControllerKind::NonSpine => b as f64 * FRAC_PI_2 + inputs.phi,
-        ControllerKind::BalanceSpine => {
+        ControllerKind::BalanceSpine | ControllerKind::AdaptiveBalanceSpine => {
             let half = b.div_euclid(2);
             let start = half as f64 * PI;
             if b.rem_euclid(2) == 0 {
@@ -209,7 +233,7 @@ pub fn step(state: &SpineState, inputs: &SpineInputs, dt: f64) -> (SpineState, S
         amplitude,
         diagonal: target.diagonal,
         balance_flexion: target.r_prime,
-        saturated: inputs.controller == ControllerKind::BalanceSpine && target.saturated,
+        saturated: inputs.controller.is_balance() && target.saturated,
     };
     (
         SpineState {

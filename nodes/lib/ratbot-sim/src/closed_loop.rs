@@ -3,12 +3,13 @@
 //! `gait::joint_targets`, `ratbot_core::spine::step`, [`crate::sim::step`]), with no DDS
 //! and no clock: the in-process twin of the node graph that the experiment sweeps.
 
+use ratbot_core::adaptive::{Adaptive, AdaptiveConfig};
 use ratbot_core::gait::{self, GaitInputs, GaitParams, GaitState};
 use ratbot_core::leg::IkError;
 use ratbot_core::spine::{self, ControllerKind, SpineInputs, SpineOutput, SpineState};
 use ratbot_core::{BalanceError, RobotDescription, balance_targets};
 
-use crate::joints::{JOINT_COUNT, joint_vector};
+use crate::joints::{JOINT_COUNT, SPINE, joint_vector};
 use crate::metrics::{HalfStrideMetrics, Summary};
 use crate::sim::{self, Faults, SimInputs, SimModel, SimOutput, SimState};
 
@@ -55,6 +56,8 @@ pub struct ClosedLoop {
     pub sim: SimState,
     pub stride_frequency: f64,
     pub faults: Faults,
+    /// The adaptive controller's estimators (used by `adaptive-balance-spine` only).
+    pub adaptive: Adaptive,
 }
 
 fn ik_error((leg, source): (ratbot_core::gait::Leg, IkError)) -> ClosedLoopError {
@@ -103,6 +106,10 @@ impl ClosedLoop {
             sim,
             stride_frequency,
             faults: Faults::default(),
+            adaptive: Adaptive::new(AdaptiveConfig {
+                default_lag: robot.spine.servo_lag,
+                ..AdaptiveConfig::default()
+            }),
         })
     }
 
@@ -120,10 +127,14 @@ impl ClosedLoop {
         self.gait = g;
         let legs = gait::joint_targets(&self.robot, &self.gait_params, &out).map_err(ik_error)?;
         self.spine_inputs.gait_phase = g.unwrapped_phase();
-        let (s, spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
+        let (s, mut spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
         self.spine = s;
+        let adaptive = self.spine_inputs.controller == ControllerKind::AdaptiveBalanceSpine;
+        spine_out.flexion = self.adaptive.command(&spine_out, adaptive, dt);
         let [lo, hi] = self.robot.spine.limits;
-        let targets = joint_vector(&legs, spine_out.flexion.clamp(lo, hi));
+        let command = spine_out.flexion.clamp(lo, hi);
+        let targets = joint_vector(&legs, command);
+        let before = self.sim.joints[SPINE];
         let (sim_state, sim_out) = sim::step(
             &self.model,
             &self.sim,
@@ -134,12 +145,59 @@ impl ClosedLoop {
             dt,
         );
         self.sim = sim_state;
+        if adaptive {
+            self.observe(command, before, &sim_out, dt)?;
+        }
         Ok(Sample {
             gait_phase: g.unwrapped_phase(),
             targets,
             spine: spine_out,
             sim: sim_out,
         })
+    }
+}
+
+impl ClosedLoop {
+    /// The adaptive controller's estimators take the step's spine servo and IMU reading,
+    /// as the spine node takes `/joint_states` and `/imu/data`.
+    fn observe(
+        &mut self,
+        command: f64,
+        before: f64,
+        out: &SimOutput,
+        dt: f64,
+    ) -> Result<(), ClosedLoopError> {
+        let cfg = self.adaptive.cfg;
+        self.adaptive
+            .lag
+            .observe(&cfg, command, before, out.position[SPINE], dt);
+        let geo = self.robot.geometry();
+        let mid = self.gait_params.mid_stance_offsets();
+        let half_s = 0.5 / self.stride_frequency;
+        let (roll, _) = out.imu.roll_pitch();
+        let moved = self.adaptive.com.observe(
+            &cfg,
+            &geo,
+            self.gait.unwrapped_phase(),
+            roll,
+            dt,
+            half_s,
+            true,
+            mid,
+            self.spine_inputs.balance_flexion,
+        );
+        // A CoM the solver cannot balance keeps the targets it had.
+        if moved
+            && let Ok(t) = balance_targets(
+                &self.adaptive.geometry(&geo),
+                mid.0,
+                mid.1,
+                self.robot.spine.alpha,
+            )
+        {
+            self.spine_inputs.balance_flexion = [t[0].r_tb, t[1].r_tb];
+        }
+        Ok(())
     }
 }
 
