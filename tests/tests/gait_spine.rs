@@ -200,7 +200,7 @@ async fn bad_commands_are_refused_and_the_nodes_keep_the_last_valid_gait() {
         (cmd(f64::INFINITY, 2, 0.3), "stride_frequency"),
         (cmd(-0.5, 2, 0.3), "stride_frequency"),
         (cmd(5.01, 2, 0.3), "stride_frequency"),
-        (cmd(1.0, 3, 0.3), "controller"),
+        (cmd(1.0, 4, 0.3), "controller"),
         (cmd(1.0, 2, f64::NAN), "spine_amplitude"),
         (cmd(1.0, 2, -0.2), "spine_amplitude"),
         (cmd(1.0, 2, 1.5), "spine_amplitude"),

@@ -13,7 +13,8 @@ pub const LEG_NAMES: [&str; 4] = ["lf", "rf", "lh", "rh"];
 pub struct GaitCommand {
     /// Hz; 0 stops the gait (the robot stands).
     pub stride_frequency: f64,
-    /// One of [`Self::NON_SPINE`], [`Self::SPINE`], [`Self::BALANCE_SPINE`].
+    /// One of [`Self::NON_SPINE`], [`Self::SPINE`], [`Self::BALANCE_SPINE`],
+    /// [`Self::ADAPTIVE_BALANCE_SPINE`].
     pub controller: u8,
     /// rad, alpha of the spine controllers.
     pub spine_amplitude: f64,
@@ -33,6 +34,7 @@ impl GaitCommand {
     pub const NON_SPINE: u8 = 0;
     pub const SPINE: u8 = 1;
     pub const BALANCE_SPINE: u8 = 2;
+    pub const ADAPTIVE_BALANCE_SPINE: u8 = 3;
 }
 
 /// State of the gait generator, once per gait step (`ratbot_msgs/msg/GaitState`).

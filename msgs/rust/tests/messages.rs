@@ -80,7 +80,8 @@ fn constants_match_msg_files() {
         pairs(&[
             ("NON_SPINE", G::NON_SPINE),
             ("SPINE", G::SPINE),
-            ("BALANCE_SPINE", G::BALANCE_SPINE)
+            ("BALANCE_SPINE", G::BALANCE_SPINE),
+            ("ADAPTIVE_BALANCE_SPINE", G::ADAPTIVE_BALANCE_SPINE)
         ])
     );
     let diag = pairs(&[("DIAGONAL_LF_RH", 0), ("DIAGONAL_RF_LH", 1)]);

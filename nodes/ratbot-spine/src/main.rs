@@ -11,8 +11,9 @@ use ratbot_control::SpineShell;
 use ratbot_control::command::{self, CommandLimits};
 use ratbot_control::sizes;
 use ratbot_core::{ControllerKind, RobotDescription};
+use ratbot_node::ratbot_msgs::geometry_msgs::Point;
 use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState, SpineState};
-use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
+use ratbot_node::ratbot_msgs::sensor_msgs::{Imu, JointState};
 use ratbot_node::{
     NodeArgs, NodeBuilder, ParamDecl, ParamMirror, ParameterValue, Shutdown, Status, Throttle,
     init_logging, names::split_ros_args, qos,
@@ -26,7 +27,7 @@ struct Cli {
     /// Robot description (TOML); default: the checked-in rat robot.
     #[arg(long)]
     robot: Option<PathBuf>,
-    /// Controller at start: non-spine, spine or balance-spine.
+    /// Controller at start: non-spine, spine, balance-spine or adaptive-balance-spine.
     #[arg(long, default_value = "balance-spine")]
     controller: ControllerKind,
     /// Spine amplitude alpha at start, rad (default: the robot's).
@@ -61,10 +62,10 @@ async fn main() -> Result<()> {
         .args(&cli.node)
         .param(
             ParamDecl::string("controller", cli.controller.name())
-                .description("non-spine, spine or balance-spine")
+                .description("non-spine, spine, balance-spine or adaptive-balance-spine")
                 .check(|v| match v {
                     ParameterValue::String(s) => s.parse::<ControllerKind>().map(|_| ()),
-                    _ => Err("controller is a string: non-spine, spine or balance-spine".into()),
+                    _ => Err("controller is a string: non-spine, spine, balance-spine or adaptive-balance-spine".into()),
                 }),
         )
         .param(
@@ -87,6 +88,16 @@ async fn main() -> Result<()> {
         qos::reliable(),
         sizes::MAX_COMMAND_BYTES,
     )?;
+    // Feedback for adaptive-balance-spine: the body's roll and the measured spine.
+    let imu =
+        node.subscription_limited::<Imu>("/imu/data", qos::sensor_data(), sizes::MAX_IMU_BYTES)?;
+    let joint_states = node.subscription_limited::<JointState>(
+        "/joint_states",
+        qos::reliable(),
+        sizes::MAX_JOINT_STATE_BYTES,
+    )?;
+    // The adaptive controller's CoM estimate (REP-103 shoulder frame: x forward, y left).
+    let com_pub = node.publisher::<Point>("/spine/com_estimate", qos::reliable())?;
     let diag = node.diagnostics()?;
     let shutdown = Shutdown::on_signals()?;
     let mut refused = 0u64;
@@ -191,6 +202,9 @@ async fn main() -> Result<()> {
                     }
                 }
             }
+            // Feedback for adaptive-balance-spine: buffered, used at the next gait state.
+            (m, _) = imu.recv() => spine.on_imu(&m),
+            (m, _) = joint_states.recv() => spine.on_joint_states(&m),
             // Wakes at least every 250 ms (100 ms while a parameter update waits).
             _ = tokio::time::sleep(Duration::from_millis(if mirror.is_pending() { 100 } else { 250 })) => {}
         }
@@ -201,7 +215,24 @@ async fn main() -> Result<()> {
                 let held = refusal_log.ready().unwrap_or(0);
                 report_refusal(&diag, &mut pending_refusal, refused, held, &spine);
             }
+            let a = spine.adaptive();
+            let com = a.com.offset();
+            let c = spine.com_in_use();
+            if let Err(e) = com_pub.publish(Point {
+                x: c.x,
+                y: -c.y,
+                z: 0.0,
+            }) {
+                tracing::warn!("{e}");
+            }
             let _ = diag.publish([Status::ok("spine", "running")
+                .kv("com_offset_x_m", format!("{:.5}", com.x))
+                .kv("com_offset_y_m", format!("{:.5}", com.y))
+                .kv("com_estimate", format!("{:?}", a.com.frozen()))
+                .kv("com_updates", a.com.updates())
+                .kv("servo_lag_s", format!("{:.4}", a.lag.lag(&a.cfg)))
+                .kv("servo_lag_samples", a.lag.samples())
+                .kv("feedback_dropped", spine.dropped_feedback())
                 .kv("controller", spine.controller().name())
                 .kv("amplitude", spine.amplitude())
                 .kv("gait_states_answered", answered)
@@ -214,7 +245,16 @@ async fn main() -> Result<()> {
         }
     }
     tracing::info!("spine stopped");
-    drop((state_pub, joint_pub, gait_states, commands, diag));
+    drop((
+        state_pub,
+        joint_pub,
+        com_pub,
+        gait_states,
+        commands,
+        imu,
+        joint_states,
+        diag,
+    ));
     node.close().await;
     Ok(())
 }

@@ -53,7 +53,9 @@ pub enum CommandRefusal {
     FrequencyNotFinite(f64),
     #[error("stride_frequency {got} Hz is outside [0, {max}] Hz")]
     FrequencyOutOfRange { got: f64, max: f64 },
-    #[error("controller {0} is unknown (NON_SPINE=0, SPINE=1, BALANCE_SPINE=2)")]
+    #[error(
+        "controller {0} is unknown (NON_SPINE=0, SPINE=1, BALANCE_SPINE=2, ADAPTIVE_BALANCE_SPINE=3)"
+    )]
     UnknownController(u8),
     #[error("spine_amplitude {0} is not a finite number")]
     AmplitudeNotFinite(f64),
@@ -141,7 +143,7 @@ mod tests {
             (cmd(f64::INFINITY, 2, 0.3), "stride_frequency"),
             (cmd(-1.0, 2, 0.3), "stride_frequency"),
             (cmd(5.5, 2, 0.3), "stride_frequency"),
-            (cmd(1.0, 3, 0.3), "controller"),
+            (cmd(1.0, 4, 0.3), "controller"),
             (cmd(1.0, 2, f64::NAN), "spine_amplitude"),
             (cmd(1.0, 2, -0.1), "spine_amplitude"),
             (cmd(1.0, 2, 0.61), "spine_amplitude"),

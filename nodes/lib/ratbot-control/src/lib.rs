@@ -4,6 +4,7 @@
 //! regression tests replay recorded messages through the same code.
 
 pub mod command;
+pub mod feedback;
 pub mod gait_shell;
 pub mod joints;
 pub mod lease;

@@ -10,6 +10,10 @@ pub const MAX_GAIT_STATE_BYTES: usize = 4096;
 /// `/joint_commands` (`sensor_msgs/JointState` for the robot's 9 joints, about 400 bytes;
 /// room for long frame ids and velocity/effort arrays).
 pub const MAX_JOINT_COMMAND_BYTES: usize = 8192;
+/// `/joint_states`, read by the spine for its lag estimate: the same shape.
+pub const MAX_JOINT_STATE_BYTES: usize = 8192;
+/// `/imu/data` (`sensor_msgs/Imu`: 320 bytes with a short frame id).
+pub const MAX_IMU_BYTES: usize = 2048;
 
 #[cfg(test)]
 mod tests {
