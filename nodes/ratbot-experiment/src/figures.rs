@@ -162,9 +162,12 @@ fn angles<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &[Cell]) -> 
             .y_desc("degrees")
             .draw()
             .map_err(e)?;
-        for k in ControllerKind::PAPER {
+        for k in ControllerKind::ALL {
             let col = colour(k);
             let mine: Vec<&Cell> = cells.iter().filter(|c| c.controller == k).collect();
+            if mine.is_empty() {
+                continue;
+            }
             let mut band: Vec<(f64, f64)> = mine
                 .iter()
                 .map(|c| (c.frequency, pick(c).2.to_degrees()))
@@ -404,9 +407,12 @@ fn velocity<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &[Cell]) -
         .y_desc("m/s")
         .draw()
         .map_err(e)?;
-    for k in ControllerKind::PAPER {
+    for k in ControllerKind::ALL {
         let col = colour(k);
         let mine: Vec<&Cell> = cells.iter().filter(|c| c.controller == k).collect();
+        if mine.is_empty() {
+            continue;
+        }
         let mut band: Vec<(f64, f64)> = mine.iter().map(|c| (c.frequency, c.speed.max)).collect();
         band.extend(mine.iter().rev().map(|c| (c.frequency, c.speed.min)));
         chart

@@ -17,6 +17,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::{Parser, ValueEnum};
 use ratbot_core::RobotDescription;
+use ratbot_core::spine::ControllerKind;
 use ratbot_sim::{SimModel, SimParams};
 
 use crate::sweep::{SweepConfig, cells, paper_frequencies, run_sweep};
@@ -71,6 +72,36 @@ struct Cli {
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+    /// The controllers: the paper's three, or those and adaptive-balance-spine.
+    #[arg(long, value_enum, default_value = "paper")]
+    controllers: Controllers,
+    /// The controllers believe a CoM off by DX,DY m (paper frame, +y right) from the
+    /// robot file's; the simulated body keeps the file's.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "DX,DY",
+        allow_hyphen_values = true
+    )]
+    com_error: Option<Vec<f64>>,
+    /// adaptive-balance-spine's parts: lag compensation and CoM estimation, or one alone.
+    #[arg(long, value_enum, default_value = "both")]
+    adaptive_parts: AdaptiveParts,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum AdaptiveParts {
+    Both,
+    Lag,
+    Com,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Controllers {
+    /// non-spine, spine, balance-spine.
+    Paper,
+    /// The paper's three and adaptive-balance-spine.
+    All,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -97,11 +128,39 @@ fn main() -> anyhow::Result<()> {
         duration: cli.duration,
         dt: cli.dt,
         settle_half_strides: cli.settle,
+        controllers: match cli.controllers {
+            Controllers::Paper => ControllerKind::PAPER.to_vec(),
+            Controllers::All => ControllerKind::ALL.to_vec(),
+        },
+        adaptive: ratbot_core::adaptive::AdaptiveConfig {
+            lag_compensation: cli.adaptive_parts != AdaptiveParts::Com,
+            com_estimation: cli.adaptive_parts != AdaptiveParts::Lag,
+            ..Default::default()
+        },
+    };
+    // The controllers' robot: the file's, or one with a wrong CoM.
+    let believed = match cli.com_error.as_deref() {
+        None => robot.clone(),
+        Some(&[dx, dy]) if dx.is_finite() && dy.is_finite() => {
+            let mut b = robot.clone();
+            b.body.cx += dx;
+            b.body.cy += dy;
+            b.validate()
+                .map_err(|e| anyhow::anyhow!("--com-error {dx},{dy}: {e}"))?;
+            b
+        }
+        Some(v) => bail!("--com-error takes DX,DY in m, got {v:?}"),
     };
     if cli.sim == Sim::Mujoco {
+        if cli.controllers == Controllers::All || cli.com_error.is_some() {
+            bail!(
+                "--controllers all and --com-error run in the reduced model only: the twin's closed loop does not feed adaptive-balance-spine its IMU and servo yet"
+            );
+        }
         return mujoco(&cli, &robot, &params, &cfg);
     }
     let model = SimModel::new(&robot, params);
+    let robot = believed;
 
     if let Some(n) = cli.bench {
         return bench(&robot, &model, &cfg, n.max(1));

@@ -4,7 +4,6 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Context;
-use ratbot_core::spine::ControllerKind;
 use serde::Serialize;
 
 use crate::sweep::{Cell, RunRow, SweepConfig};
@@ -79,7 +78,7 @@ pub fn summary_markdown(cfg: &SweepConfig, cells: &[Cell]) -> String {
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in &cfg.frequencies {
-        for c in ControllerKind::PAPER {
+        for &c in &cfg.controllers {
             let Some(cell) = cells
                 .iter()
                 .find(|x| x.controller == c && x.frequency == *f)
@@ -106,15 +105,15 @@ pub fn summary_markdown(cfg: &SweepConfig, cells: &[Cell]) -> String {
         }
     }
     let _ = writeln!(s, "\n## Lowest roll per frequency\n");
-    let mut wins = 0;
+    let mut wins = vec![0; cfg.controllers.len()];
     for f in &cfg.frequencies {
         let best = cells
             .iter()
             .filter(|x| x.frequency == *f)
             .min_by(|a, b| a.roll.mean.total_cmp(&b.roll.mean));
         if let Some(b) = best {
-            if b.controller == ControllerKind::BalanceSpine {
-                wins += 1;
+            if let Some(k) = cfg.controllers.iter().position(|&c| c == b.controller) {
+                wins[k] += 1;
             }
             let _ = writeln!(
                 s,
@@ -124,10 +123,15 @@ pub fn summary_markdown(cfg: &SweepConfig, cells: &[Cell]) -> String {
             );
         }
     }
-    let _ = writeln!(
-        s,
-        "\nbalance-spine has the lowest mean roll at {wins} of {} frequencies.",
-        cfg.frequencies.len()
-    );
+    for (c, w) in cfg.controllers.iter().zip(wins) {
+        if c.is_balance() {
+            let _ = writeln!(
+                s,
+                "\n{} has the lowest mean roll at {w} of {} frequencies.",
+                c.name(),
+                cfg.frequencies.len()
+            );
+        }
+    }
     s
 }

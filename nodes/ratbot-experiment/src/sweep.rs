@@ -2,9 +2,10 @@
 
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use ratbot_core::RobotDescription;
+use ratbot_core::adaptive::AdaptiveConfig;
 use ratbot_core::spine::ControllerKind;
 use ratbot_sim::SimModel;
-use ratbot_sim::closed_loop::{RunResult, RunSpec, run, run_seed};
+use ratbot_sim::closed_loop::{RunResult, RunSpec, calibrate, run_from, run_seed};
 use rayon::prelude::*;
 
 /// The paper's stride frequencies: `0.5 + 0.4 m` Hz, `m = 0..10`.
@@ -20,7 +21,16 @@ pub struct SweepConfig {
     pub duration: f64,
     pub dt: f64,
     pub settle_half_strides: usize,
+    /// The controllers swept (the paper's three, or those and adaptive-balance-spine).
+    pub controllers: Vec<ControllerKind>,
+    /// adaptive-balance-spine's settings (which parts are on).
+    pub adaptive: AdaptiveConfig,
 }
+
+/// The slow trot each adaptive-balance-spine run starts from (the CoM estimate is made
+/// only up to 1.5 Hz): 15 s at 1.0 Hz, with the run's own seed.
+pub const CALIBRATION_FREQUENCY: f64 = 1.0;
+pub const CALIBRATION_SECONDS: f64 = 15.0;
 
 #[derive(Debug, Clone, Copy)]
 pub struct RunRow {
@@ -33,7 +43,7 @@ pub struct RunRow {
 
 pub fn specs(cfg: &SweepConfig) -> Vec<(ControllerKind, u32, u32, RunSpec)> {
     let mut out = Vec::new();
-    for controller in ControllerKind::PAPER {
+    for &controller in &cfg.controllers {
         for (m, &f) in cfg.frequencies.iter().enumerate() {
             for repeat in 0..cfg.repeats {
                 let m = m as u32;
@@ -58,6 +68,7 @@ pub fn specs(cfg: &SweepConfig) -> Vec<(ControllerKind, u32, u32, RunSpec)> {
 
 /// Runs the sweep. The runs are independent and seeded by position, and rayon's
 /// `collect` keeps the input order, so the rows do not depend on thread scheduling.
+/// `robot` is what the controllers believe; `model` the simulated body (its own CoM).
 pub fn run_sweep(
     robot: &RobotDescription,
     model: &SimModel,
@@ -79,7 +90,21 @@ pub fn run_sweep(
         .par_iter()
         .progress_with(bar.clone())
         .map(|&(controller, frequency_index, repeat, spec)| {
-            let result = run(robot, model, &spec, |_| {})?;
+            let start = if controller == ControllerKind::AdaptiveBalanceSpine {
+                let c = calibrate(
+                    robot,
+                    model,
+                    cfg.adaptive,
+                    spec.seed,
+                    CALIBRATION_FREQUENCY,
+                    CALIBRATION_SECONDS,
+                    spec.dt,
+                )?;
+                Some(c.adaptive)
+            } else {
+                None
+            };
+            let result = run_from(robot, model, &spec, start, |_| {})?;
             Ok(RunRow {
                 controller,
                 frequency_index,
@@ -127,7 +152,7 @@ impl Stat {
 
 pub fn cells(cfg: &SweepConfig, rows: &[RunRow]) -> Vec<Cell> {
     let mut out = Vec::new();
-    for controller in ControllerKind::PAPER {
+    for &controller in &cfg.controllers {
         for (m, &frequency) in cfg.frequencies.iter().enumerate() {
             let rs: Vec<&RunRow> = rows
                 .iter()

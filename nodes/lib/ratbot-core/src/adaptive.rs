@@ -52,6 +52,9 @@ pub struct AdaptiveConfig {
     pub com_gain: f64,
     /// How far inside the body's edges the estimate stays, m.
     pub com_margin: f64,
+    /// Most the estimate moves in one half stride, m: its balance targets, and with them
+    /// the command's slope, change by a bounded amount.
+    pub com_max_step: f64,
     /// How far from the robot file's CoM the estimate may go, m (a trust region: the
     /// file is wrong by a battery or a cable, not by the body's length).
     pub com_max_offset: f64,
@@ -76,9 +79,10 @@ impl Default for AdaptiveConfig {
             max_lag: 0.2,
             lag_forgetting: 0.998,
             lag_min_error: 0.01,
-            com_gain: 0.02,
+            com_gain: 0.1,
             com_margin: 0.005,
             com_max_offset: 0.02,
+            com_max_step: 0.002,
             com_max_stride_frequency: 1.5,
             min_coverage: 0.8,
             lead_slew: 2.0,
@@ -235,7 +239,9 @@ impl ComEstimator {
                 let mean_roll = self.roll_dt / self.covered;
                 let d = Diagonal::of_half_stride(h.rem_euclid(2) as u64);
                 let n = support_normal(geo, self.offset, d, mid_stance, r_tb[d.index()]);
-                let mut next = self.offset + n * (cfg.com_gain * mean_roll);
+                let step = cfg.com_gain * mean_roll;
+                let step = step.clamp(-cfg.com_max_step, cfg.com_max_step);
+                let mut next = self.offset + n * step;
                 if next.norm() > cfg.com_max_offset {
                     next *= cfg.com_max_offset / next.norm();
                 }
@@ -537,8 +543,8 @@ mod tests {
             let half = (p * 2.0f64).floor() as i64;
             let d = Diagonal::of_half_stride(half.rem_euclid(2) as u64);
             let n = support_normal(&geo, est.offset(), d, (0.0, 0.0), r_tb[d.index()]);
-            // 1 rad of mean roll per 4 cm of dis (a soft robot), plus a little noise.
-            let roll = n.dot(&(truth - est.offset())) / 0.04;
+            // About the reduced model's sensitivity: 2 deg of mean roll per 5 mm of dis.
+            let roll = n.dot(&(truth - est.offset())) / 0.14;
             for _ in 0..250 {
                 est.observe(&cfg, &geo, p, roll, dt, half_s, true, (0.0, 0.0), r_tb);
                 p += dt / (2.0 * half_s);

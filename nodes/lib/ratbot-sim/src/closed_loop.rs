@@ -229,6 +229,72 @@ pub fn run(
     robot: &RobotDescription,
     model: &SimModel,
     spec: &RunSpec,
+    observe: impl FnMut(&Sample),
+) -> Result<RunResult, ClosedLoopError> {
+    run_from(robot, model, spec, None, observe)
+}
+
+/// What a slow trot taught `adaptive-balance-spine`'s estimators.
+#[derive(Debug, Clone, Copy)]
+pub struct Calibration {
+    pub adaptive: Adaptive,
+    /// Half strides after which the CoM estimate stayed within 1 mm of its final value.
+    pub settled_half_strides: usize,
+    pub half_strides: usize,
+}
+
+/// `adaptive-balance-spine` trotting `duration` s at `stride_frequency` (slow enough for
+/// its CoM estimate, see `AdaptiveConfig::com_max_stride_frequency`), as a robot walks in
+/// before a fast run.
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate(
+    robot: &RobotDescription,
+    model: &SimModel,
+    cfg: AdaptiveConfig,
+    seed: u64,
+    stride_frequency: f64,
+    duration: f64,
+    dt: f64,
+) -> Result<Calibration, ClosedLoopError> {
+    let mut cl = ClosedLoop::new(
+        robot,
+        model.clone(),
+        ControllerKind::AdaptiveBalanceSpine,
+        stride_frequency,
+        seed,
+    )?;
+    cl.adaptive.cfg = AdaptiveConfig {
+        default_lag: robot.spine.servo_lag,
+        ..cfg
+    };
+    let mut offsets = Vec::new();
+    let mut half = 0i64;
+    for _ in 0..(duration / dt).round() as usize {
+        let s = cl.step(dt)?;
+        let h = (s.gait_phase * 2.0).floor() as i64;
+        if h != half {
+            half = h;
+            offsets.push(cl.adaptive.com.offset());
+        }
+    }
+    let last = offsets.last().copied().unwrap_or_default();
+    let settled_half_strides = offsets
+        .iter()
+        .rposition(|o| (o - last).norm() > 1e-3)
+        .map_or(0, |k| k + 1);
+    Ok(Calibration {
+        adaptive: cl.adaptive,
+        settled_half_strides,
+        half_strides: offsets.len(),
+    })
+}
+
+/// [`run`], with `adaptive` (a [`calibrate`]d state) in place of fresh estimators.
+pub fn run_from(
+    robot: &RobotDescription,
+    model: &SimModel,
+    spec: &RunSpec,
+    adaptive: Option<Adaptive>,
     mut observe: impl FnMut(&Sample),
 ) -> Result<RunResult, ClosedLoopError> {
     let mut cl = ClosedLoop::new(
@@ -238,6 +304,14 @@ pub fn run(
         spec.stride_frequency,
         spec.seed,
     )?;
+    if let Some(a) = adaptive {
+        cl.adaptive = a;
+        if spec.controller == ControllerKind::AdaptiveBalanceSpine {
+            let (l_f, l_h) = cl.gait_params.mid_stance_offsets();
+            let t = balance_targets(&a.geometry(&robot.geometry()), l_f, l_h, robot.spine.alpha)?;
+            cl.spine_inputs.balance_flexion = [t[0].r_tb, t[1].r_tb];
+        }
+    }
     let mut metrics = HalfStrideMetrics::new(spec.settle_half_strides);
     let steps = (spec.duration / spec.dt).round() as usize;
     let mut rate_limited_steps = 0;

@@ -118,8 +118,12 @@ fn controllers_switch_live_without_a_jump() {
     let (a, b) = (worst_step(&with), worst_step(&without));
     // Continuous: a jump would be up to 2 alpha = 0.6 rad. (A switch just before a
     // quarter boundary re-aims the phase law over what is left of the quarter, so the
-    // paper's controllers themselves can move R fast there; the adaptive one adds its lead
-    // at 2 /s on top and nothing more.)
+    // paper's controllers themselves can move R fast there; the adaptive one adds its lead,
+    // fading in at 2 /s, and its CoM updates, which re-aim the phase law as a command
+    // does, by at most 2 mm a half stride.)
     assert!(a < 0.05, "the command moved {a} rad in one 2 ms step");
-    assert!(a <= b + 0.005, "adaptive {a} rad a step, balance-spine {b}");
+    assert!(
+        a <= 1.25 * b + 0.005,
+        "adaptive {a} rad a step, balance-spine {b}"
+    );
 }
