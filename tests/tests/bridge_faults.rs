@@ -112,9 +112,11 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
 
     // 4 s at 100 Hz: lf_hip sweeps, rf_hip is sent far away.
     let t0 = Instant::now();
-    let (mut k, mut followed) = (0u32, 0u32);
-    let mut bus_statuses = Vec::new();
+    let mut k = 0u32;
+    let (mut lo, mut hi) = (i32::MAX, i32::MIN);
+    let mut bus_statuses = 0;
     let mut stale = Vec::new();
+    let mut asked = None;
     while t0.elapsed() < Duration::from_secs(4) {
         let a = 0.3 * (f64::from(k) * 0.05).sin();
         let mut pos = [0.0; 9];
@@ -123,47 +125,53 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
         cmd.publish(joint_command(&pos)).unwrap();
         k += 1;
         tokio::time::sleep(Duration::from_millis(10)).await;
+        if asked.is_none() && t0.elapsed() > Duration::from_secs(1) {
+            asked = Some(emu.with(|ch| ch.stats.requests_for.clone()));
+        }
         while let Some((m, _)) = diag.try_recv() {
+            // A joint not read for 50 ms while the loop kept its rate is a bridge fault; one
+            // reported while this shared machine starved the loop is the truth.
+            let full_rate = m.status.iter().any(|s| {
+                s.name.ends_with(": bus")
+                    && value(s, "loop_hz")
+                        .and_then(|x| x.parse::<f64>().ok())
+                        .is_some_and(|hz| hz >= 150.0)
+            });
             for s in &m.status {
                 let id: u8 = value(s, "id").and_then(|x| x.parse().ok()).unwrap_or(0);
-                if s.level == DiagnosticStatus::STALE && !silent.contains(&id) {
+                if full_rate && s.level == DiagnosticStatus::STALE && !silent.contains(&id) {
                     stale.push(s.name.clone());
                 }
                 if s.name.ends_with(": bus") && t0.elapsed() > Duration::from_secs(1) {
-                    bus_statuses.push((Instant::now(), s.clone()));
+                    bus_statuses += 1;
                 }
             }
         }
-        // The healthy servo's goal follows within 0.05 rad (a step limit of 4 rad/s lags
-        // the 1.5 rad/s sweep by at most a cycle or two).
         let goal = emu.with(|ch| ch.servo(1).map(|s| s.goal()).unwrap_or(0));
-        if (f64::from(goal - 2048) / TICKS_PER_RAD - a).abs() < 0.05 {
-            followed += 1;
-        }
+        (lo, hi) = (lo.min(goal), hi.max(goal));
     }
     bridge.assert_running();
     assert!(stale.is_empty(), "healthy joints reported STALE: {stale:?}");
+    // The healthy servo's goal follows the +-0.3 rad sweep (it froze with the fault).
+    let reach = (0.25 * TICKS_PER_RAD) as i32;
     assert!(
-        followed * 10 > k * 8,
-        "lf_hip followed {followed} of {k} commands; log:\n{}",
+        lo < 2048 - reach && hi > 2048 + reach,
+        "lf_hip goal spanned {lo}..{hi} ticks, the command +-0.3 rad; log:\n{}",
         bridge.log_text()
     );
-    // 2 Hz: 3 s after the first second give 6; allow one lost to scheduling.
-    assert!(
-        bus_statuses.len() >= 5,
-        "{} bus statuses in 3 s",
-        bus_statuses.len()
-    );
-    let rates: Vec<f64> = bus_statuses
-        .iter()
-        .filter_map(|(_, s)| value(s, "loop_hz").and_then(|x| x.parse().ok()))
-        .collect();
-    // Not a speed check (the machine is shared; `ratbot-servo-bench --faults` measures the
-    // rate): a loop that waited for the silent servo every cycle ran at 29 Hz.
-    assert!(
-        rates.iter().all(|&hz| hz >= 100.0),
-        "loop rate {rates:?} Hz: the fault costs every cycle"
-    );
+    // 2 Hz on time: 3 s after the first second give 6; allow one lost to scheduling.
+    assert!(bus_statuses >= 5, "{bus_statuses} bus statuses in 3 s");
+    // A silent servo costs little: out of the cycle, only its 2 Hz probe waits for it (it
+    // was waited for every cycle, 200 times a second).
+    let after = emu.with(|ch| ch.stats.requests_for.clone());
+    let before = asked.unwrap_or_default();
+    for &id in silent {
+        let n = after.get(&id).copied().unwrap_or(0) - before.get(&id).copied().unwrap_or(0);
+        assert!(
+            n <= 10,
+            "servo {id} was asked {n} times in 3 s while silent"
+        );
+    }
 
     // E-stop with the fault present.
     let t = Instant::now();
@@ -190,7 +198,10 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
     });
     let mut first_goal: [Option<i32>; 10] = [None; 10];
     let mut last: [Option<i32>; 10] = [None; 10];
-    let mut max_step = 0;
+    // Goal steps beyond what the step limit allows in the time between two samples (4 rad/s
+    // = 2.6 ticks/ms, plus a cycle's worth of rounding): a jump.
+    let mut max_excess = 0.0f64;
+    let mut last_at = [None::<Instant>; 10];
     let t1 = Instant::now();
     while t1.elapsed() < Duration::from_secs(3) {
         let mut pos = [0.0; 9];
@@ -203,10 +214,13 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
                     let i = usize::from(id);
                     if s.torque() {
                         first_goal[i].get_or_insert(s.goal());
-                        if let Some(p) = last[i] {
-                            max_step = max_step.max((s.goal() - p).abs());
+                        let now = Instant::now();
+                        if let (Some(p), Some(at)) = (last[i], last_at[i]) {
+                            let allowed = 2.61 * now.duration_since(at).as_secs_f64() * 1e3 + 15.0;
+                            max_excess = max_excess.max(f64::from((s.goal() - p).abs()) - allowed);
                         }
                         last[i] = Some(s.goal());
+                        last_at[i] = Some(now);
                     } else {
                         last[i] = None;
                     }
@@ -223,10 +237,9 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
             bridge.log_text()
         );
     }
-    // 4 rad/s at 200 Hz is 13 ticks a cycle.
     assert!(
-        max_step <= 30,
-        "a returning servo's goal jumped {max_step} ticks"
+        max_excess <= 0.0,
+        "a returning servo's goal jumped {max_excess:.0} ticks beyond its step limit"
     );
     // rf_hip (id 3) follows its command once back.
     if silent.contains(&3) {

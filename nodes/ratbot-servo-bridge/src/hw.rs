@@ -62,6 +62,9 @@ pub enum StartupError {
     Interrupted,
 }
 
+/// The least slack of a bring-up transaction (the cycle's is the map's).
+const BRING_UP_SLACK: Duration = Duration::from_millis(20);
+
 /// How the bridge treats servos that stop answering.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DropoutConfig {
@@ -231,11 +234,14 @@ impl Hardware {
             latency_timer,
             slack: Duration::from_millis(b.timeout_slack_ms),
         };
-        // Until configured, a servo may still have the factory 500 us return delay.
+        // Until configured, a servo may still have the factory 500 us return delay; and
+        // bring-up is not timed, so it waits generously rather than fail on a slow answer.
         let factory = Timing {
             return_delay: Duration::from_micros(508),
+            slack: configured.slack.max(BRING_UP_SLACK),
             ..configured
         };
+        let retries = retries.max(2);
         let mut bus = DynamixelBus::open(std::path::Path::new(&b.port), factory)
             .map_err(StartupError::Open)?;
         for j in &map.joints {
@@ -251,7 +257,6 @@ impl Hardware {
             }
             configure(&mut bus, j, b.return_delay_us, retries, &mut || false)?;
         }
-        bus.set_timing(configured);
         let ids = map.ids();
         if b.fast_sync_read {
             bus.set_fast_sync_read(true);
@@ -262,6 +267,7 @@ impl Hardware {
                 bus.set_fast_sync_read(false);
             }
         }
+        bus.set_timing(configured);
         Ok(Self {
             bus,
             map: map.clone(),

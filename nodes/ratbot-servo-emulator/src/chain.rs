@@ -43,6 +43,9 @@ pub struct Stats {
     /// When the servos that hear the bus last went from some to no torque (the e-stop
     /// bench times this).
     pub all_torque_off_at: Option<Instant>,
+    /// Per servo id: the requests that wait for its answer (a unicast to it, or a
+    /// (Fast) Sync Read that lists it), silent or not.
+    pub requests_for: BTreeMap<u8, u64>,
 }
 
 /// Access of one control-table field.
@@ -498,6 +501,7 @@ impl Chain {
 
     fn unicast(&mut self, p: &Instruction) -> Vec<Reply> {
         let id = p.id;
+        *self.stats.requests_for.entry(id).or_default() += 1;
         if self.silent(id) {
             return Vec::new();
         }
@@ -587,7 +591,14 @@ impl Chain {
         }
     }
 
+    fn count_listed(&mut self, params: &[u8]) {
+        for &id in params.get(4..).unwrap_or_default() {
+            *self.stats.requests_for.entry(id).or_default() += 1;
+        }
+    }
+
     fn sync_read(&mut self, params: &[u8]) -> Vec<Reply> {
+        self.count_listed(params);
         let Some((addr, len)) = read_args(params) else {
             return Vec::new();
         };
@@ -618,6 +629,7 @@ impl Chain {
     /// is the running CRC of the packet so far (the last one is the packet's CRC). Bodies are
     /// not byte-stuffed: the SDK reads this packet with stuffing removal skipped.
     fn fast_sync_read(&mut self, params: &[u8]) -> Vec<Reply> {
+        self.count_listed(params);
         let Some((addr, len)) = read_args(params) else {
             return Vec::new();
         };
