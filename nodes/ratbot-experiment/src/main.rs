@@ -152,9 +152,9 @@ fn main() -> anyhow::Result<()> {
         Some(v) => bail!("--com-error takes DX,DY in m, got {v:?}"),
     };
     if cli.sim == Sim::Mujoco {
-        if cli.controllers == Controllers::All || cli.com_error.is_some() {
+        if cli.com_error.is_some() {
             bail!(
-                "--controllers all and --com-error run in the reduced model only: the twin's closed loop does not feed adaptive-balance-spine its IMU and servo yet"
+                "--com-error runs in the reduced model only: the twin's body is generated from the same robot file the controllers read"
             );
         }
         return mujoco(&cli, &robot, &params, &cfg);

@@ -14,11 +14,13 @@ use ratbot_core::spine::ControllerKind;
 use ratbot_sim::SimParams;
 use ratbot_sim::closed_loop::{RunResult, RunSpec, run_seed};
 use ratbot_twin::TwinConfig;
-use ratbot_twin::closed_loop::{TwinLoopError, TwinRunResult, run};
+use ratbot_twin::closed_loop::{TwinLoopError, TwinRunResult, calibrate, run, run_from};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::sweep::{Cell, RunRow, Stat, SweepConfig, cells, specs};
+use crate::sweep::{
+    CALIBRATION_FREQUENCY, CALIBRATION_SECONDS, Cell, RunRow, Stat, SweepConfig, cells, specs,
+};
 use crate::{figures, output};
 
 /// The paper's velocity claims (Sec. V): balance-spine faster than spine and non-spine
@@ -49,7 +51,20 @@ pub fn run_sweep(
         .par_iter()
         .progress_with(bar.clone())
         .map(|&(controller, frequency_index, repeat, spec)| {
-            let r = run(robot, params, twin.fall_tilt, &spec, |_| {})?;
+            let start = if controller == ControllerKind::AdaptiveBalanceSpine {
+                Some(calibrate(
+                    robot,
+                    params,
+                    cfg.adaptive,
+                    spec.seed,
+                    CALIBRATION_FREQUENCY,
+                    CALIBRATION_SECONDS,
+                    spec.dt,
+                )?)
+            } else {
+                None
+            };
+            let r = run_from(robot, params, twin.fall_tilt, &spec, start, |_| {})?;
             Ok(TwinRow {
                 row: RunRow {
                     controller,
@@ -147,7 +162,7 @@ struct TwinCell {
 
 fn twin_cells(cfg: &SweepConfig, rows: &[TwinRow]) -> Vec<TwinCell> {
     let mut out = Vec::new();
-    for controller in ControllerKind::PAPER {
+    for &controller in &cfg.controllers {
         for (m, &frequency) in cfg.frequencies.iter().enumerate() {
             let rs: Vec<&TwinRow> = rows
                 .iter()
@@ -208,7 +223,7 @@ pub fn summary_markdown(
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in &cfg.frequencies {
-        for c in ControllerKind::PAPER {
+        for &c in &cfg.controllers {
             if let Some(t) = tc.iter().find(|t| t.controller == c && t.frequency == *f) {
                 let _ = writeln!(
                     s,

@@ -33,6 +33,10 @@ struct Cli {
     /// Spine amplitude alpha at start, rad (default: the robot's).
     #[arg(long)]
     amplitude: Option<f64>,
+    /// adaptive-balance-spine's parts: both, lag (servo lag compensation only) or com (CoM
+    /// estimation from the IMU only).
+    #[arg(long, default_value = "both", value_parser = ["both", "lag", "com"])]
+    adaptive_parts: String,
     /// Highest stride frequency a command may ask for, Hz (commands above are refused).
     #[arg(long, default_value_t = CommandLimits::DEFAULT_MAX_STRIDE_FREQUENCY)]
     max_stride_frequency: f64,
@@ -57,6 +61,7 @@ async fn main() -> Result<()> {
         "--amplitude must be in [{a_min}, {a_max}] rad"
     );
     let mut spine = SpineShell::new(robot, cli.controller, amplitude);
+    spine.set_adaptive_parts(cli.adaptive_parts != "com", cli.adaptive_parts != "lag");
 
     let mut node = NodeBuilder::new("ratbot_spine")
         .args(&cli.node)

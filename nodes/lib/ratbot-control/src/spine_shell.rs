@@ -100,6 +100,12 @@ impl SpineShell {
         self.controller = c;
     }
 
+    /// Switches the adaptive controller's parts (lag compensation, CoM estimation).
+    pub fn set_adaptive_parts(&mut self, lag_compensation: bool, com_estimation: bool) {
+        self.adaptive.cfg.lag_compensation = lag_compensation;
+        self.adaptive.cfg.com_estimation = com_estimation;
+    }
+
     /// The adaptive controller's estimators.
     pub fn adaptive(&self) -> &Adaptive {
         &self.adaptive

@@ -158,8 +158,6 @@ impl ClosedLoop {
 }
 
 impl ClosedLoop {
-    /// The adaptive controller's estimators take the step's spine servo and IMU reading,
-    /// as the spine node takes `/joint_states` and `/imu/data`.
     fn observe(
         &mut self,
         command: f64,
@@ -167,38 +165,83 @@ impl ClosedLoop {
         out: &SimOutput,
         dt: f64,
     ) -> Result<(), ClosedLoopError> {
-        let cfg = self.adaptive.cfg;
-        self.adaptive
-            .lag
-            .observe(&cfg, command, before, out.position[SPINE], dt);
-        let geo = self.robot.geometry();
-        let mid = self.gait_params.mid_stance_offsets();
-        let half_s = 0.5 / self.stride_frequency;
-        let (roll, _) = out.imu.roll_pitch();
-        let moved = self.adaptive.com.observe(
-            &cfg,
-            &geo,
+        adapt(
+            &mut self.adaptive,
+            &mut self.spine_inputs,
+            &self.robot,
+            &self.gait_params,
             self.gait.unwrapped_phase(),
-            roll,
+            self.stride_frequency,
+            (command, before),
+            out,
             dt,
-            half_s,
-            true,
-            mid,
-            self.spine_inputs.balance_flexion,
         );
-        // A CoM the solver cannot balance keeps the targets it had.
-        if moved
-            && let Ok(t) = balance_targets(
-                &self.adaptive.geometry(&geo),
-                mid.0,
-                mid.1,
-                self.robot.spine.alpha,
-            )
-        {
-            self.spine_inputs.balance_flexion = [t[0].r_tb, t[1].r_tb];
-        }
         Ok(())
     }
+}
+
+/// What adaptive-balance-spine does after each step of a closed loop (this one or the
+/// MuJoCo twin's), as the spine node does with `/joint_states` and `/imu/data`: its lag
+/// estimator takes the step's spine command and servo positions (`command, before` and
+/// `out`), its CoM estimator the IMU's roll; a new CoM estimate re-solves the balance
+/// targets in `spine_inputs` (a CoM the solver cannot balance keeps the old ones).
+#[allow(clippy::too_many_arguments)]
+pub fn adapt(
+    adaptive: &mut Adaptive,
+    spine_inputs: &mut SpineInputs,
+    robot: &RobotDescription,
+    gait_params: &GaitParams,
+    gait_phase: f64,
+    stride_frequency: f64,
+    (command, before): (f64, f64),
+    out: &SimOutput,
+    dt: f64,
+) {
+    let cfg = adaptive.cfg;
+    adaptive
+        .lag
+        .observe(&cfg, command, before, out.position[SPINE], dt);
+    let geo = robot.geometry();
+    let mid = gait_params.mid_stance_offsets();
+    let half_s = if stride_frequency > 0.0 {
+        0.5 / stride_frequency
+    } else {
+        0.0
+    };
+    let (roll, _) = out.imu.roll_pitch();
+    let moved = adaptive.com.observe(
+        &cfg,
+        &geo,
+        gait_phase,
+        roll,
+        dt,
+        half_s,
+        true,
+        mid,
+        spine_inputs.balance_flexion,
+    );
+    if moved
+        && let Ok(t) = balance_targets(&adaptive.geometry(&geo), mid.0, mid.1, robot.spine.alpha)
+    {
+        spine_inputs.balance_flexion = [t[0].r_tb, t[1].r_tb];
+    }
+}
+
+/// The balance targets of a calibrated `adaptive` (its CoM estimate), for a run that
+/// starts from it.
+pub fn calibrated_targets(
+    adaptive: &Adaptive,
+    robot: &RobotDescription,
+    gait_params: &GaitParams,
+) -> Result<[f64; 2], ClosedLoopError> {
+    let (l_f, l_h) = gait_params.mid_stance_offsets();
+    let t = balance_targets(
+        &adaptive.geometry(&robot.geometry()),
+        l_f,
+        l_h,
+        robot.spine.alpha,
+    )?;
+    Ok([t[0].r_tb, t[1].r_tb])
 }
 
 /// What one run of the sweep is.
@@ -307,9 +350,7 @@ pub fn run_from(
     if let Some(a) = adaptive {
         cl.adaptive = a;
         if spec.controller == ControllerKind::AdaptiveBalanceSpine {
-            let (l_f, l_h) = cl.gait_params.mid_stance_offsets();
-            let t = balance_targets(&a.geometry(&robot.geometry()), l_f, l_h, robot.spine.alpha)?;
-            cl.spine_inputs.balance_flexion = [t[0].r_tb, t[1].r_tb];
+            cl.spine_inputs.balance_flexion = calibrated_targets(&a, robot, &cl.gait_params)?;
         }
     }
     let mut metrics = HalfStrideMetrics::new(spec.settle_half_strides);

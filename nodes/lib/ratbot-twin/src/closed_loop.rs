@@ -2,11 +2,12 @@
 //! same step functions as `ratbot_sim::closed_loop` (and the gait, spine and mock nodes):
 //! only the body differs.
 
+use ratbot_core::adaptive::{Adaptive, AdaptiveConfig};
 use ratbot_core::gait::{self, GaitInputs, GaitParams, GaitState};
 use ratbot_core::spine::{self, ControllerKind, SpineInputs, SpineState};
 use ratbot_core::{RobotDescription, balance_targets};
-use ratbot_sim::closed_loop::{ClosedLoopError, RunSpec, Sample};
-use ratbot_sim::joints::{JOINT_COUNT, joint_vector};
+use ratbot_sim::closed_loop::{ClosedLoopError, RunSpec, Sample, adapt, calibrated_targets};
+use ratbot_sim::joints::{JOINT_COUNT, SPINE, joint_vector};
 use ratbot_sim::metrics::{HalfStrideMetrics, Summary};
 use ratbot_sim::params::SimParams;
 use ratbot_sim::{Faults, SimInputs};
@@ -38,6 +39,10 @@ pub struct TwinLoop {
     pub twin: Twin,
     pub stride_frequency: f64,
     pub faults: Faults,
+    /// adaptive-balance-spine's estimators (used by it only).
+    pub adaptive: Adaptive,
+    /// The spine servo's position after the last step.
+    spine_position: f64,
 }
 
 fn ik((leg, source): (ratbot_core::gait::Leg, ratbot_core::leg::IkError)) -> ClosedLoopError {
@@ -92,6 +97,11 @@ impl TwinLoop {
             twin,
             stride_frequency,
             faults: Faults::default(),
+            adaptive: Adaptive::new(AdaptiveConfig {
+                default_lag: robot.spine.servo_lag,
+                ..AdaptiveConfig::default()
+            }),
+            spine_position: r0,
         })
     }
 
@@ -108,10 +118,13 @@ impl TwinLoop {
         self.gait = g;
         let legs = gait::joint_targets(&self.robot, &self.gait_params, &out).map_err(ik)?;
         self.spine_inputs.gait_phase = g.unwrapped_phase();
-        let (s, spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
+        let (s, mut spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
         self.spine = s;
+        let adaptive = self.spine_inputs.controller == ControllerKind::AdaptiveBalanceSpine;
+        spine_out.flexion = self.adaptive.command(&spine_out, adaptive, dt);
         let [lo, hi] = self.robot.spine.limits;
-        let targets: [f64; JOINT_COUNT] = joint_vector(&legs, spine_out.flexion.clamp(lo, hi));
+        let command = spine_out.flexion.clamp(lo, hi);
+        let targets: [f64; JOINT_COUNT] = joint_vector(&legs, command);
         let (sim, extra) = self.twin.step(
             &SimInputs {
                 targets,
@@ -119,6 +132,20 @@ impl TwinLoop {
             },
             dt,
         );
+        if adaptive {
+            adapt(
+                &mut self.adaptive,
+                &mut self.spine_inputs,
+                &self.robot,
+                &self.gait_params,
+                g.unwrapped_phase(),
+                self.stride_frequency,
+                (command, self.spine_position),
+                &sim,
+                dt,
+            );
+        }
+        self.spine_position = sim.position[SPINE];
         Ok(TwinSample {
             sample: Sample {
                 gait_phase: g.unwrapped_phase(),
@@ -158,6 +185,47 @@ pub fn run(
     params: &SimParams,
     fall_tilt: f64,
     spec: &RunSpec,
+    observe: impl FnMut(&TwinSample),
+) -> Result<TwinRunResult, TwinLoopError> {
+    run_from(robot, params, fall_tilt, spec, None, observe)
+}
+
+/// adaptive-balance-spine trotting `duration` s at `stride_frequency` in the twin: its
+/// estimators after it (see `ratbot_sim::closed_loop::calibrate`).
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate(
+    robot: &RobotDescription,
+    params: &SimParams,
+    cfg: AdaptiveConfig,
+    seed: u64,
+    stride_frequency: f64,
+    duration: f64,
+    dt: f64,
+) -> Result<Adaptive, TwinLoopError> {
+    let mut cl = TwinLoop::new(
+        robot,
+        params,
+        ControllerKind::AdaptiveBalanceSpine,
+        stride_frequency,
+        seed,
+    )?;
+    cl.adaptive.cfg = AdaptiveConfig {
+        default_lag: robot.spine.servo_lag,
+        ..cfg
+    };
+    for _ in 0..(duration / dt).round() as usize {
+        cl.step(dt)?;
+    }
+    Ok(cl.adaptive)
+}
+
+/// [`run`], with a calibrated `adaptive` in place of fresh estimators.
+pub fn run_from(
+    robot: &RobotDescription,
+    params: &SimParams,
+    fall_tilt: f64,
+    spec: &RunSpec,
+    adaptive: Option<Adaptive>,
     mut observe: impl FnMut(&TwinSample),
 ) -> Result<TwinRunResult, TwinLoopError> {
     let mut cl = TwinLoop::new(
@@ -167,6 +235,12 @@ pub fn run(
         spec.stride_frequency,
         spec.seed,
     )?;
+    if let Some(a) = adaptive {
+        cl.adaptive = a;
+        if spec.controller == ControllerKind::AdaptiveBalanceSpine {
+            cl.spine_inputs.balance_flexion = calibrated_targets(&a, robot, &cl.gait_params)?;
+        }
+    }
     let mut metrics = HalfStrideMetrics::new(spec.settle_half_strides);
     let steps = (spec.duration / spec.dt).round() as usize;
     let settle_phase = spec.settle_half_strides as f64 / 2.0;
