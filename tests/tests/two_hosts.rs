@@ -255,3 +255,319 @@ fn command_lease_stands_the_robot_when_the_laptop_goes_quiet() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock after 1970")
+        .as_nanos() as u64
+}
+
+/// Cuts the lab link for `outage` and restores it, with the robot trotting and the
+/// laptop's recorder running throughout; returns how long after the link came back the
+/// first `/gait/state` and `/imu/data` reached the recorder's file, and the rates (per
+/// second) of both before the cut and 5-10 s after the restore.
+fn outage_run(name: &str, domain: u16, outage: Duration) -> OutageResult {
+    let lab = Lab::up(name, false)?;
+    let dir = temp(name);
+    let bag = dir.join("laptop.mcap");
+    let mut robot = robot_graph(&lab, domain, &["--stride-frequency", "1.3"]);
+    let mut rec = lab.start(
+        "laptop",
+        "ratbot-record",
+        domain,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            bag.to_str().unwrap(),
+            "/gait/state",
+            "/imu/data",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(8));
+    let cut = now_ns();
+    lab.link("lab", false);
+    std::thread::sleep(outage);
+    lab.link("lab", true);
+    let restored = now_ns();
+    std::thread::sleep(Duration::from_secs(10));
+    for n in &mut robot {
+        n.assert_running();
+    }
+    // The same recorder process, the same file, finished cleanly.
+    assert_eq!(rec.interrupt(), Some(0), "recorder: {}", rec.log_text());
+    let after = |topic: &str| {
+        let m = messages(&bag, topic);
+        let first = m
+            .iter()
+            .map(|m| m.log_time)
+            .find(|&t| t > restored)
+            .map(|t| (t - restored) as f64 / 1e9);
+        let rate = |from: u64, to: u64| {
+            m.iter()
+                .filter(|m| m.log_time >= from && m.log_time < to)
+                .count() as f64
+                / ((to - from) as f64 / 1e9)
+        };
+        let before = rate(cut - 3_000_000_000, cut);
+        let later = rate(restored + 5_000_000_000, restored + 10_000_000_000);
+        (first, before, later)
+    };
+    let gait = after("/gait/state");
+    let imu = after("/imu/data");
+    let last: GaitState = messages(&bag, "/gait/state")
+        .last()
+        .expect("gait states")
+        .decode(0)
+        .expect("decode");
+    eprintln!(
+        "outage {:.0} s: first /gait/state {:?} s and /imu/data {:?} s after the restore; \
+         rates before/after: /gait/state {:.0}/{:.0} per s, /imu/data {:.0}/{:.0} per s",
+        outage.as_secs_f64(),
+        gait.0,
+        imu.0,
+        gait.1,
+        gait.2,
+        imu.1,
+        imu.2
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    Some((gait, imu, last.stride_frequency))
+}
+
+type Arrival = (Option<f64>, f64, f64);
+type OutageResult = Option<(Arrival, Arrival, f64)>;
+
+fn check_outage(outage_s: u64, r: OutageResult) {
+    let Some((gait, imu, frequency)) = r else {
+        return;
+    };
+    for (topic, (first, before, later)) in [("/gait/state", gait), ("/imu/data", imu)] {
+        let first = first.unwrap_or_else(|| panic!("{topic}: nothing after a {outage_s} s outage"));
+        assert!(
+            first < 5.0,
+            "{topic}: first sample {first:.1} s after the link returned ({outage_s} s outage)"
+        );
+        // The flow is back, not a trickle of repairs: at least a third of the rate before
+        // (the machine's load varies; a backlog served by repair gave under a tenth).
+        assert!(
+            later > before / 3.0,
+            "{topic}: {later:.0}/s 5-10 s after the restore against {before:.0}/s before"
+        );
+    }
+    // The robot kept its last valid gait (no lease in this run).
+    assert_eq!(frequency, 1.3);
+}
+
+/// A 10 s outage, within the participant lease (15 s): data resumes at once.
+#[test]
+fn link_down_10_s_and_back() {
+    check_outage(10, outage_run("out10", 212, Duration::from_secs(10)));
+}
+
+/// A 20 s outage, past the participant lease: both sides drop each other and rediscover
+/// each other when the link returns (rustdds patches 7-9, third_party/PATCHES.md).
+#[test]
+fn link_down_past_the_lease_and_back() {
+    check_outage(20, outage_run("out20", 213, Duration::from_secs(20)));
+}
+
+/// The issue's 60 s outage (slow: 80 s). Run it with
+/// `launch-scripts/netns-run cargo test -p ratbot-system-tests --test two_hosts -- --ignored link_down_60_s --nocapture`.
+#[test]
+#[ignore = "80 s; the default run has the 20 s outage past the lease"]
+fn link_down_60_s_and_back() {
+    check_outage(60, outage_run("out60", 214, Duration::from_secs(60)));
+}
+
+/// `(messages, dropped)` of `topic` from the recorder's closing summary line
+/// (`/imu/data 10503 (20114 dropped)`; a drop is a gap in a writer's sequence numbers).
+fn recorded(log: &str, topic: &str) -> (u64, u64) {
+    let line = log
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("ratbot-record:"))
+        .unwrap_or_else(|| panic!("no summary line in the recorder's log:\n{log}"));
+    let at = line
+        .find(&format!("{topic} "))
+        .unwrap_or_else(|| panic!("{topic} not in {line}"));
+    let mut w = line[at + topic.len()..].split_whitespace();
+    let n = w.next().and_then(|v| v.parse().ok()).expect("count");
+    let d = w
+        .next()
+        .and_then(|v| v.trim_start_matches('(').parse().ok())
+        .expect("dropped");
+    (n, d)
+}
+
+/// Random loss of `percent` % each way on the link: commands from the laptop still reach
+/// the robot, and the laptop's recorder keeps every reliable sample and a measured share
+/// of `/imu/data` (best effort).
+fn loss_run(name: &str, domain: u16, percent: f64) {
+    let Some(lab) = Lab::up(name, false) else {
+        return;
+    };
+    let dir = temp(name);
+    let bag = dir.join("laptop.mcap");
+    let mut robot = robot_graph(&lab, domain, &["--stride-frequency", "1.3"]);
+    lab.loss("lab", percent);
+    let mut rec = lab.start(
+        "laptop",
+        "ratbot-record",
+        domain,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            bag.to_str().unwrap(),
+            "/gait/state",
+            "/spine/state",
+            "/imu/data",
+        ],
+    );
+    // Commands one after another, each a new ctl process (discovery under loss too).
+    let sequence = [1.5, 1.1];
+    for &f in &sequence {
+        ctl_gait(&lab, domain, f, 3);
+        std::thread::sleep(Duration::from_secs(2));
+    }
+    for n in &mut robot {
+        n.assert_running();
+    }
+    assert_eq!(rec.interrupt(), Some(0), "recorder: {}", rec.log_text());
+    let log = rec.log_text();
+    let states: Vec<(u64, GaitState)> = decoded(&bag, "/gait/state");
+    // Every command took effect, in order.
+    let mut followed = Vec::new();
+    for (_, s) in &states {
+        if followed.last() != Some(&s.stride_frequency) {
+            followed.push(s.stride_frequency);
+        }
+    }
+    let taken: Vec<f64> = followed
+        .iter()
+        .copied()
+        .filter(|f| sequence.contains(f))
+        .collect();
+    assert!(
+        taken.ends_with(&sequence),
+        "{percent} % loss: the gait followed {followed:?}, commanded {sequence:?}"
+    );
+    let share = |topic: &str| {
+        let (n, d) = recorded(&log, topic);
+        (n, d, n as f64 / (n + d).max(1) as f64)
+    };
+    let (gn, gd, gs) = share("/gait/state");
+    let (sn, sd, ss) = share("/spine/state");
+    let (in_, id, is) = share("/imu/data");
+    eprintln!(
+        "{percent} % loss each way: /gait/state {gn} kept, {gd} lost ({:.2} %); /spine/state \
+         {sn} kept, {sd} lost ({:.2} %); /imu/data {in_} kept, {id} lost ({:.1} % kept)",
+        100.0 * (1.0 - gs),
+        100.0 * (1.0 - ss),
+        100.0 * is
+    );
+    assert!(
+        gn > 1000 && sn > 1000 && in_ > 1000,
+        "too little recorded: {log}"
+    );
+    // Reliable topics: every sample (a gap would be a sample replaced in the writer's
+    // KeepLast history before its repair came).
+    assert_eq!(gd, 0, "/gait/state lost samples under {percent} % loss");
+    assert_eq!(sd, 0, "/spine/state lost samples under {percent} % loss");
+    // Best effort: about 1 - loss of the datagrams arrive.
+    let expect = 1.0 - percent / 100.0;
+    assert!(
+        is > expect - 0.1,
+        "/imu/data kept {:.1} % under {percent} % loss",
+        100.0 * is
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn loss_5_percent() {
+    loss_run("loss5", 215, 5.0);
+}
+
+#[test]
+fn loss_20_percent() {
+    loss_run("loss20", 216, 20.0);
+}
+
+/// `--dds-interfaces lab0` on the robot with a second ("wifi") interface to a third host
+/// running a DDS peer: counts RTPS packets on the robot's `wifi0` both ways. Control first:
+/// unpinned, the gait talks to the wifi peer.
+#[test]
+fn dds_interfaces_keeps_rtps_off_the_other_interface() {
+    const DOMAIN: u16 = 217;
+    let Some(lab) = Lab::up("pin", true) else {
+        return;
+    };
+    let echo = |lab: &Lab| {
+        let mut c = lab.command("wifi", ratbot_system_tests::bin_dir().join("ratbot-ctl"));
+        c.args(["echo", "/gait/state", "--count", "1"])
+            .env("ROS_DOMAIN_ID", DOMAIN.to_string());
+        NodeProcess::spawn("ctl-echo@wifi", DOMAIN, c)
+    };
+    let got_state = |p: &NodeProcess| p.log_text().contains("\"stride_frequency\"");
+
+    // Control: the gait on all interfaces reaches the wifi peer.
+    lab.rtps_count("robot", "wifi0");
+    let mut peer = echo(&lab);
+    let mut gait = lab.start("robot", "ratbot-gait", DOMAIN, &[]);
+    let reached = (0..100).any(|_| {
+        std::thread::sleep(Duration::from_millis(100));
+        got_state(&peer)
+    });
+    let (cin, cout) = lab.rtps_read("robot", "wifi0");
+    eprintln!("unpinned: robot wifi0 RTPS packets in={cin} out={cout}");
+    assert!(
+        reached && cout > 0,
+        "control: unpinned gait not seen on wifi0"
+    );
+    gait.interrupt();
+    peer.interrupt();
+
+    // Pinned: the whole robot graph on lab0, the laptop recording, the wifi peer listening.
+    lab.rtps_count("robot", "wifi0");
+    lab.rtps_count("robot", "lab0");
+    let mut peer = echo(&lab);
+    let mut robot = robot_graph(&lab, DOMAIN, &["--stride-frequency", "1.3"]);
+    let dir = temp("pin");
+    let bag = dir.join("laptop.mcap");
+    let mut rec = lab.start(
+        "laptop",
+        "ratbot-record",
+        DOMAIN,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            bag.to_str().unwrap(),
+            "/gait/state",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(10));
+    for n in &mut robot {
+        n.assert_running();
+    }
+    let (win, wout) = lab.rtps_read("robot", "wifi0");
+    let (lin, lout) = lab.rtps_read("robot", "lab0");
+    eprintln!(
+        "pinned to lab0 for 10 s: robot wifi0 RTPS packets in={win} out={wout}; lab0 in={lin} out={lout}"
+    );
+    assert_eq!(rec.interrupt(), Some(0));
+    assert!(
+        messages(&bag, "/gait/state").len() > 500,
+        "the laptop on lab0 does not get the robot"
+    );
+    assert!(lin > 0 && lout > 1000, "no traffic on lab0?");
+    assert_eq!(wout, 0, "the pinned robot sent RTPS out of wifi0");
+    assert!(!got_state(&peer), "the wifi peer received /gait/state");
+    // What the wifi peer sends (its SPDP multicast) still arrives at wifi0: `in` counts
+    // it; the robot neither joins multicast there nor answers.
+    peer.interrupt();
+    let _ = std::fs::remove_dir_all(&dir);
+}
