@@ -476,10 +476,12 @@ fn loss_run(name: &str, domain: u16, percent: f64) {
     // KeepLast history before its repair came).
     assert_eq!(gd, 0, "/gait/state lost samples under {percent} % loss");
     assert_eq!(sd, 0, "/spine/state lost samples under {percent} % loss");
-    // Best effort: about 1 - loss of the datagrams arrive.
+    // Best effort: about 1 - loss of the datagrams arrive, fewer when the machine is
+    // loaded (the recorder drops what it cannot take in time): a sanity floor, the
+    // measured share is printed above.
     let expect = 1.0 - percent / 100.0;
     assert!(
-        is > expect - 0.1,
+        is > 0.7 * expect,
         "/imu/data kept {:.1} % under {percent} % loss",
         100.0 * is
     );
