@@ -11,7 +11,7 @@ use ratbot_node::ratbot_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatu
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::ratbot_msgs::std_msgs::{Bool, Header};
 use ratbot_servo::Model;
-use ratbot_servo_emulator::{Chain, Emulator};
+use ratbot_servo_emulator::{Chain, Emulator, ReturnWatch};
 use ratbot_system_tests::{NodeProcess, client, recv_until};
 
 const JOINTS: [&str; 9] = [
@@ -188,58 +188,30 @@ async fn under_fault(name: &str, domain: u16, silent: &[u8], drops: f64, corrupt
 
     // The unplugged servos come back after losing power, pushed to 0.3 rad.
     let pushed = 2048 + (0.3 * TICKS_PER_RAD) as i32;
-    emu.with(|ch| {
-        for &id in silent {
-            let s = ch.servo_mut(id).unwrap();
-            s.power_cycle();
-            s.set_position(pushed);
-        }
-        ch.faults.silent.clear();
-    });
-    let mut first_goal: [Option<i32>; 10] = [None; 10];
-    let mut last: [Option<i32>; 10] = [None; 10];
-    // Goal steps beyond what the step limit allows in the time between two samples (4 rad/s
-    // = 2.6 ticks/ms, plus a cycle's worth of rounding): a jump.
-    let mut max_excess = 0.0f64;
-    let mut last_at = [None::<Instant>; 10];
+    emu.with(|ch| ch.plug_back_after_power_loss(silent, pushed));
+    let mut watch = ReturnWatch::new(silent, 4.0);
     let t1 = Instant::now();
     while t1.elapsed() < Duration::from_secs(3) {
         let mut pos = [0.0; 9];
         pos[2] = 0.8;
         cmd.publish(joint_command(&pos)).unwrap();
         for _ in 0..10 {
-            emu.with(|ch| {
-                for &id in silent {
-                    let s = ch.servo(id).unwrap();
-                    let i = usize::from(id);
-                    if s.torque() {
-                        first_goal[i].get_or_insert(s.goal());
-                        let now = Instant::now();
-                        if let (Some(p), Some(at)) = (last[i], last_at[i]) {
-                            let allowed = 2.61 * now.duration_since(at).as_secs_f64() * 1e3 + 15.0;
-                            max_excess = max_excess.max(f64::from((s.goal() - p).abs()) - allowed);
-                        }
-                        last[i] = Some(s.goal());
-                        last_at[i] = Some(now);
-                    } else {
-                        last[i] = None;
-                    }
-                }
-            });
+            emu.with(|ch| watch.look(ch));
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
     }
     for &id in silent {
-        let g = first_goal[usize::from(id)];
+        let g = watch.first_goal(id);
         assert!(
             g.is_some_and(|g| (g - pushed).abs() < 30),
             "servo {id} came back with goal {g:?}, its position {pushed}; log:\n{}",
             bridge.log_text()
         );
     }
+    let jump = watch.max_excess();
     assert!(
-        max_excess <= 0.0,
-        "a returning servo's goal jumped {max_excess:.0} ticks beyond its step limit"
+        jump <= 0.0,
+        "a returning servo's goal jumped {jump:.0} ticks beyond its step limit"
     );
     // rf_hip (id 3) follows its command once back.
     if silent.contains(&3) {

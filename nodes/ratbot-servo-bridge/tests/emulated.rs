@@ -14,7 +14,7 @@ use std::{
 use ratbot_node::diagnostics::Level;
 use ratbot_servo::{Model, ServoMap, WatchdogAction};
 use ratbot_servo_bridge::run::{Input, Output, RunConfig, run};
-use ratbot_servo_emulator::{Chain, Emulator};
+use ratbot_servo_emulator::{Chain, Emulator, ReturnWatch};
 
 const JOINTS: [&str; 9] = [
     "lf_hip", "lf_knee", "rf_hip", "rf_knee", "lh_hip", "lh_knee", "rh_hip", "rh_knee", "spine",
@@ -345,57 +345,29 @@ fn under_fault(name: &str, silent: &[u8], drop: f64, corrupt: f64) {
 
     // The silent servos come back after a power loss, pushed to 0.3 rad.
     let pushed = 2048 + (0.3 * 4096.0 / std::f64::consts::TAU) as i32;
-    emu.with(|c| {
-        for &id in silent {
-            let s = c.servo_mut(id).unwrap();
-            s.power_cycle();
-            s.set_position(pushed);
-        }
-        c.faults.silent.clear();
-    });
-    let mut first_goal_with_torque = [None; 10];
-    let mut last: [Option<i32>; 10] = [None; 10];
-    // Goal steps beyond what the step limit allows in the time between two samples (4 rad/s
-    // = 2.6 ticks/ms, plus a cycle's worth of rounding): a jump.
-    let mut max_excess = 0.0f64;
-    let mut last_at = [None::<Instant>; 10];
+    emu.with(|c| c.plug_back_after_power_loss(silent, pushed));
+    let mut watch = ReturnWatch::new(silent, 4.0);
     let t1 = Instant::now();
     while t1.elapsed() < Duration::from_secs(3) {
         let mut pos = [0.0; 9];
         pos[2] = 0.8;
         b.command(&JOINTS, &pos);
         for _ in 0..10 {
-            emu.with(|c| {
-                for &id in silent {
-                    let s = c.servo(id).unwrap();
-                    let i = usize::from(id);
-                    if s.torque() {
-                        first_goal_with_torque[i].get_or_insert(s.goal());
-                        let now = Instant::now();
-                        if let (Some(p), Some(at)) = (last[i], last_at[i]) {
-                            let allowed = 2.61 * now.duration_since(at).as_secs_f64() * 1e3 + 15.0;
-                            max_excess = max_excess.max(f64::from((s.goal() - p).abs()) - allowed);
-                        }
-                        last[i] = Some(s.goal());
-                        last_at[i] = Some(now);
-                    } else {
-                        last[i] = None;
-                    }
-                }
-            });
+            emu.with(|c| watch.look(c));
             std::thread::sleep(Duration::from_millis(1));
         }
     }
     for &id in silent {
-        let g = first_goal_with_torque[usize::from(id)];
+        let g = watch.first_goal(id);
         assert!(
             g.is_some_and(|g| (g - pushed).abs() < 30),
             "servo {id} came back with goal {g:?}, present {pushed}"
         );
     }
+    let jump = watch.max_excess();
     assert!(
-        max_excess <= 0.0,
-        "goal jumped {max_excess:.0} ticks beyond its step limit"
+        jump <= 0.0,
+        "goal jumped {jump:.0} ticks beyond its step limit"
     );
     b.wait_for(5, |o| match o {
         Output::JointStates { names, .. } if names.len() == 9 => Some(()),

@@ -454,6 +454,17 @@ impl Chain {
         self.servos.iter_mut().for_each(|s| s.advance(dt, tau));
     }
 
+    /// Plugs `ids` back in after a power loss (torque off), pushed to `ticks` meanwhile.
+    pub fn plug_back_after_power_loss(&mut self, ids: &[u8], ticks: i32) {
+        for &id in ids {
+            if let Some(s) = self.servo_mut(id) {
+                s.power_cycle();
+                s.set_position(ticks);
+            }
+        }
+        self.faults.silent.retain(|id| !ids.contains(id));
+    }
+
     /// Time of `bytes` on the wire at `baud`, 10 bits a byte.
     pub fn wire(&self, bytes: usize) -> Duration {
         if !self.wire_time {

@@ -5,9 +5,11 @@
 pub mod chain;
 pub mod packet;
 pub mod pty;
+pub mod watch;
 
 pub use chain::{Chain, Faults, Servo, Stats};
 pub use pty::Emulator;
+pub use watch::ReturnWatch;
 
 /// Parses an id list like `1-9`, `1,2,5-7`.
 pub fn parse_ids(s: &str) -> Result<Vec<u8>, String> {

@@ -1,0 +1,66 @@
+//! Watching servos come back on the bus, for the bridge's fault tests: the first goal each
+//! one holds with torque on, and the largest goal step beyond a step limit between looks.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use ratbot_servo::control_table::TICKS_PER_REV;
+
+use crate::chain::Chain;
+
+/// A returning servo's goal, looked at again and again.
+#[derive(Debug, Clone)]
+pub struct ReturnWatch {
+    ids: Vec<u8>,
+    ticks_per_ms: f64,
+    first: BTreeMap<u8, i32>,
+    last: BTreeMap<u8, (i32, Instant)>,
+    max_excess: f64,
+}
+
+impl ReturnWatch {
+    /// Watches `ids`, whose goals may move at most `max_rad_per_s`.
+    pub fn new(ids: &[u8], max_rad_per_s: f64) -> Self {
+        Self {
+            ids: ids.to_vec(),
+            ticks_per_ms: max_rad_per_s * f64::from(TICKS_PER_REV) / std::f64::consts::TAU / 1e3,
+            first: BTreeMap::new(),
+            last: BTreeMap::new(),
+            max_excess: 0.0,
+        }
+    }
+
+    /// One look at the chain. A goal step larger than the step limit allows in the time
+    /// since the last look, plus 30 ticks, is a jump. (The bridge limits the step per
+    /// cycle, and a late cycle followed by one on schedule puts two steps, 26 ticks at 200 Hz
+    /// and 4 rad/s, into one interval; a jump to a stale goal is hundreds of ticks.)
+    pub fn look(&mut self, chain: &Chain) {
+        let now = Instant::now();
+        for &id in &self.ids {
+            let Some(s) = chain.servo(id) else { continue };
+            if !s.torque() {
+                self.last.remove(&id);
+                continue;
+            }
+            self.first.entry(id).or_insert(s.goal());
+            if let Some((g, at)) = self.last.get(&id) {
+                let allowed =
+                    self.ticks_per_ms * now.duration_since(*at).as_secs_f64() * 1e3 + 30.0;
+                self.max_excess = self
+                    .max_excess
+                    .max(f64::from((s.goal() - g).abs()) - allowed);
+            }
+            self.last.insert(id, (s.goal(), now));
+        }
+    }
+
+    /// The first goal `id` held with torque on.
+    pub fn first_goal(&self, id: u8) -> Option<i32> {
+        self.first.get(&id).copied()
+    }
+
+    /// The largest goal step beyond the step limit seen, ticks (<= 0: none).
+    pub fn max_excess(&self) -> f64 {
+        self.max_excess
+    }
+}
