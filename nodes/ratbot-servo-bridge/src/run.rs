@@ -349,7 +349,16 @@ impl<F: Fn(Output)> Loop<'_, F> {
                         continue;
                     }
                     self.service_inputs()?;
-                    self.hw.set_torque_of(i, true).map_err(|e| e.to_string())?;
+                    match self.hw.set_torque_of(i, true) {
+                        Ok(()) => {}
+                        Err(e) if e.is_disconnect() => return Err(e.to_string()),
+                        // One servo's missed answer is not the bus lost: try it next cycle
+                        // (its goal goes out again first).
+                        Err(e) => {
+                            tracing::warn!("torque on for a returning servo: {e}; retrying");
+                            waiting.push(i);
+                        }
+                    }
                 }
                 returned = waiting;
             }
