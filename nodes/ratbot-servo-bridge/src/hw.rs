@@ -114,15 +114,6 @@ pub struct Health {
     next_probe: Option<Instant>,
 }
 
-/// A servo that answered its probe and passed its bring-up checks again (torque off).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Returned {
-    /// Map index.
-    pub index: usize,
-    /// Its present position, rad.
-    pub position: f64,
-}
-
 /// Open, checked servos.
 pub struct Hardware {
     bus: DynamixelBus,
@@ -417,12 +408,12 @@ impl Hardware {
 
     /// Probes one servo that is out of the cycle and due (one a call): a read of its
     /// position, then, if it answers, its bring-up checks again (model, limits, torque
-    /// off). It is back in the cycle only when they pass.
+    /// off). It is back in the cycle only when they pass; returns its map index then.
     pub fn probe(
         &mut self,
         now: Instant,
         abort: &mut dyn FnMut() -> bool,
-    ) -> Result<Option<Returned>, BusError> {
+    ) -> Result<Option<usize>, BusError> {
         let Some(i) = (0..self.ids.len()).find(|&i| {
             self.health[i].out_since.is_some() && self.health[i].next_probe.is_none_or(|t| t <= now)
         }) else {
@@ -431,17 +422,14 @@ impl Hardware {
         let h = &mut self.health[i];
         h.probes += 1;
         h.next_probe = Some(now + self.dropout.probe_period);
-        let position = match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
-            Ok((d, _)) => le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t)),
+        match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
+            Ok(_) => {}
             Err(e) if e.is_disconnect() => return Err(e),
             Err(e) => {
                 self.health[i].last_error = Some(e.to_string());
-                None
+                return Ok(None);
             }
-        };
-        let Some(position) = position else {
-            return Ok(None);
-        };
+        }
         if abort() {
             return Ok(None);
         }
@@ -475,7 +463,7 @@ impl Hardware {
         h.failures = 0;
         h.returns += 1;
         h.last_ok = Some(Instant::now());
-        Ok(Some(Returned { index: i, position }))
+        Ok(Some(i))
     }
 
     /// One Sync Write of the goals that are `Some` (radians, clamped to the tick limits),

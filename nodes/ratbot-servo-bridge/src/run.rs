@@ -224,7 +224,8 @@ struct Loop<'a, F: Fn(Output)> {
 }
 
 impl<F: Fn(Output)> Loop<'_, F> {
-    /// Inputs, then torque off at once if an e-stop asks for it; true to leave the loop.
+    /// Inputs, then torque off at once if an e-stop asks for it; `Err` (why) to leave the
+    /// loop.
     fn service_inputs(&mut self) -> Result<(), String> {
         take_inputs(
             self.inputs,
@@ -385,9 +386,9 @@ impl<F: Fn(Output)> Loop<'_, F> {
                 self.hw.poll_health(&mut abort).map_err(|e| e.to_string())?;
             }
             self.closed |= closed;
-            if let Some(r) = back {
-                self.ctl.reset_joint(r.index);
-                returned.push(r.index);
+            if let Some(i) = back {
+                self.ctl.reset_joint(i);
+                returned.push(i);
             }
             if now >= next_diag {
                 next_diag = now + diag_period;
