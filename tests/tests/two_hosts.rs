@@ -381,9 +381,10 @@ fn link_down_60_s_and_back() {
     check_outage(60, outage_run("out60", 214, Duration::from_secs(60)));
 }
 
-/// `(messages, dropped)` of `topic` from the recorder's closing summary line
-/// (`/imu/data 10503 (20114 dropped)`; a drop is a gap in a writer's sequence numbers).
-fn recorded(log: &str, topic: &str) -> (u64, u64) {
+/// `(messages, dropped, not owed at join)` of `topic` from the recorder's closing summary
+/// line (`/imu/data 10503 (20114 dropped)`, `/gait/state 8410 (0 dropped, 3 not owed at
+/// join)`; a drop is a gap in a writer's sequence numbers).
+fn recorded(log: &str, topic: &str) -> (u64, u64, u64) {
     let line = log
         .lines()
         .rev()
@@ -398,7 +399,11 @@ fn recorded(log: &str, topic: &str) -> (u64, u64) {
         .next()
         .and_then(|v| v.trim_start_matches('(').parse().ok())
         .expect("dropped");
-    (n, d)
+    let j = match w.next() {
+        Some("dropped,") => w.next().and_then(|v| v.parse().ok()).expect("at join"),
+        _ => 0,
+    };
+    (n, d, j)
 }
 
 /// Random loss of `percent` % each way on the link: commands from the laptop still reach
@@ -455,15 +460,16 @@ fn loss_run(name: &str, domain: u16, percent: f64) {
         "{percent} % loss: the gait followed {followed:?}, commanded {sequence:?}"
     );
     let share = |topic: &str| {
-        let (n, d) = recorded(&log, topic);
-        (n, d, n as f64 / (n + d).max(1) as f64)
+        let (n, d, j) = recorded(&log, topic);
+        (n, d, j, n as f64 / (n + d).max(1) as f64)
     };
-    let (gn, gd, gs) = share("/gait/state");
-    let (sn, sd, ss) = share("/spine/state");
-    let (in_, id, is) = share("/imu/data");
+    let (gn, gd, gj, gs) = share("/gait/state");
+    let (sn, sd, sj, ss) = share("/spine/state");
+    let (in_, id, _, is) = share("/imu/data");
     eprintln!(
-        "{percent} % loss each way: /gait/state {gn} kept, {gd} lost ({:.2} %); /spine/state \
-         {sn} kept, {sd} lost ({:.2} %); /imu/data {in_} kept, {id} lost ({:.1} % kept)",
+        "{percent} % loss each way: /gait/state {gn} kept, {gd} lost ({:.2} %), {gj} not owed \
+         at join; /spine/state {sn} kept, {sd} lost ({:.2} %), {sj} not owed at join; \
+         /imu/data {in_} kept, {id} lost ({:.1} % kept)",
         100.0 * (1.0 - gs),
         100.0 * (1.0 - ss),
         100.0 * is
@@ -473,9 +479,11 @@ fn loss_run(name: &str, domain: u16, percent: f64) {
         "too little recorded: {log}"
     );
     // Reliable topics: all but a rare sample. A gap is a sample replaced in the writer's
-    // KeepLast history before its repair came, which reliable KeepLast allows; measured 0
-    // of about 14,500 in most runs and 1 in one CI dry run at 20 % loss, so the bound is
-    // 1 in 1000.
+    // KeepLast history before its repair came, which reliable KeepLast allows. Gaps in
+    // the first seconds from a writer are samples written before it matched the recorder
+    // (not owed to a volatile reader; 2-31 per run at 20 % loss under load, and a CI run
+    // failed on 28 of them) and are counted apart. Measured since: 0 lost in 12 runs with
+    // six CPU hogs (0-8 not owed at join); the bound is 1 in 1000.
     assert!(
         gd * 1000 <= gn,
         "/gait/state lost {gd} of {} samples under {percent} % loss",

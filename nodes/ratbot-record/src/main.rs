@@ -111,7 +111,7 @@ impl Sink {
 
     fn store(&mut self, s: Sample, stats: &mut [TopicStats], diag: &Diagnostics) {
         if let Some(st) = stats.get_mut(s.channel) {
-            st.note(s.writer, s.sequence, s.bytes.len());
+            st.note(s.writer, s.sequence, s.bytes.len(), s.log_time);
         }
         let Some(w) = self.writer.as_mut() else {
             self.lost += 1;
@@ -152,25 +152,42 @@ struct Sample {
     sequence: i64,
 }
 
+/// A gap this soon after a writer's first sample is counted as `at join`, not dropped. A
+/// volatile reader is owed only what a writer wrote after it matched the reader, and the
+/// two sides match at different moments: until the writer has matched us we may already
+/// receive its samples (sent by multicast to its other readers), and the ones we miss then
+/// come back as a GAP, never as data. Measured on the two test hosts at 20 % loss under
+/// load: such gaps within the first 0.2 s; 5 s leaves room for discovery repaired through
+/// heavy loss. A gap counted here is still reported, apart.
+const JOIN_WINDOW_NS: u64 = 5_000_000_000;
+
 #[derive(Default)]
 struct TopicStats {
     messages: u64,
     drops: u64,
+    at_join: u64,
     bytes: u64,
-    last_seq: HashMap<GUID, i64>,
+    /// Per writer: last sequence number, log time of its first sample.
+    writers: HashMap<GUID, (i64, u64)>,
 }
 
 impl TopicStats {
     /// Counts a gap in a writer's sequence numbers as dropped samples (lost on the wire,
-    /// or overwritten in a full reader history).
-    fn note(&mut self, writer: GUID, seq: i64, len: usize) {
+    /// or overwritten in a full reader history), or as `at_join` within
+    /// [`JOIN_WINDOW_NS`] of its first sample.
+    fn note(&mut self, writer: GUID, seq: i64, len: usize, log_time: u64) {
         self.messages += 1;
         self.bytes += len as u64;
-        if let Some(prev) = self.last_seq.insert(writer, seq)
-            && seq > prev + 1
-        {
-            self.drops += (seq - prev - 1) as u64;
+        let (last, first_time) = self.writers.entry(writer).or_insert((seq - 1, log_time));
+        if seq > *last + 1 {
+            let gap = (seq - *last - 1) as u64;
+            if log_time.saturating_sub(*first_time) < JOIN_WINDOW_NS {
+                self.at_join += gap;
+            } else {
+                self.drops += gap;
+            }
         }
+        *last = seq;
     }
 }
 
@@ -351,7 +368,14 @@ async fn main() -> Result<()> {
         .iter()
         .map(|(t, &ch)| {
             let s = &stats[ch];
-            format!("{t} {} ({} dropped)", s.messages, s.drops)
+            if s.at_join > 0 {
+                format!(
+                    "{t} {} ({} dropped, {} not owed at join)",
+                    s.messages, s.drops, s.at_join
+                )
+            } else {
+                format!("{t} {} ({} dropped)", s.messages, s.drops)
+            }
         })
         .collect();
     let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
@@ -437,4 +461,22 @@ fn subscribe(
         }
     });
     Ok((ch, task))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_at_a_writers_join_are_counted_apart_from_drops() {
+        let w = GUID::GUID_UNKNOWN;
+        let s = 1_000_000_000u64;
+        let mut st = TopicStats::default();
+        st.note(w, 10, 1, 5 * s);
+        st.note(w, 13, 1, 5 * s + s / 10);
+        assert_eq!((st.drops, st.at_join), (0, 2));
+        st.note(w, 14, 1, 11 * s);
+        st.note(w, 20, 1, 11 * s + s / 10);
+        assert_eq!((st.drops, st.at_join, st.messages), (5, 2, 4));
+    }
 }
