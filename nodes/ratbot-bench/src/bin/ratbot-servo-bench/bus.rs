@@ -6,7 +6,7 @@ use std::{fmt::Write, path::Path};
 use ratbot_servo::{Model, ServoMap, wire::CycleBudget};
 use ratbot_servo_emulator::{Chain, Emulator};
 
-use crate::hw::Hardware;
+use ratbot_servo_bridge::hw::Hardware;
 
 /// Runs `cycles` bridge cycles (read positions, write goals) on `n` emulated servos and
 /// returns the report text.
@@ -41,7 +41,7 @@ pub fn report(n: usize, cycles: u32, link: &Path) -> anyhow::Result<String> {
             &map,
             1,
             std::time::Duration::ZERO,
-            crate::hw::DropoutConfig::default(),
+            ratbot_servo_bridge::hw::DropoutConfig::default(),
         )?;
         hw.set_torque(true)?;
         let before = emu.with(|c| c.stats.clone());
@@ -126,7 +126,7 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
     v[k]
 }
 
-/// The control thread ([`crate::run::run`]) on 9 emulated XL330 at 1 Mbit/s (pty paced at
+/// The control thread ([`ratbot_servo_bridge::run::run`]) on 9 emulated XL330 at 1 Mbit/s (pty paced at
 /// the wire rate), commanded at 100 Hz, for each scenario: the e-stop latency from the
 /// `/estop` input to the Sync Write that leaves every answering servo without torque (as
 /// the emulator sees it), over `estops` e-stops at random points of the cycle, and the
@@ -135,7 +135,7 @@ pub fn faults_report(estops: u32, link: &Path) -> anyhow::Result<String> {
     use std::sync::{Arc, atomic::AtomicBool, mpsc};
     use std::time::{Duration, Instant};
 
-    use crate::run::{Input, Output, RunConfig, run};
+    use ratbot_servo_bridge::run::{Input, Output, RunConfig, run};
 
     let ids: Vec<u8> = (1..=9).collect();
     let mut text = String::new();

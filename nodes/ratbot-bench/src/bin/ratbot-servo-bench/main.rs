@@ -3,6 +3,8 @@
 
 use clap::Parser;
 
+mod bus;
+
 #[derive(Parser)]
 struct Cli {
     /// Number of servos.
@@ -26,13 +28,13 @@ fn main() -> anyhow::Result<()> {
     if cli.faults {
         print!(
             "{}",
-            ratbot_servo_bridge::bench::faults_report(cli.estops, &link)?
+            bus::faults_report(cli.estops, &link)?
         );
         return Ok(());
     }
     print!(
         "{}",
-        ratbot_servo_bridge::bench::report(cli.servos, cli.cycles, &link)?
+        bus::report(cli.servos, cli.cycles, &link)?
     );
     Ok(())
 }
