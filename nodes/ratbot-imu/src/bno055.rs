@@ -13,6 +13,9 @@ use crate::{
     sensor::{ImuSensor, Model, Sample},
 };
 
+/// The 7-bit addresses the chip can strap to: COM3/ADR low 0x28 (Adafruit default), high
+/// 0x29.
+pub const ADDRESSES: &[u8] = &[0x28, 0x29];
 /// CHIP_ID register (0x00) value.
 pub const CHIP_ID: u8 = bno055::BNO055_ID;
 /// Register of CHIP_ID.

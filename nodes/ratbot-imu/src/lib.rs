@@ -4,7 +4,8 @@
 //!
 //! - [`sensor`]: [`ImuSensor`], [`Sample`] (sensor frame, SI units), [`Model`].
 //! - [`error`]: [`ImuError`], I2C errors mapped to NACK / bus faults.
-//! - [`bno055`], [`mpu6050`]: drivers generic over `embedded_hal::i2c::I2c`.
+//! - [`bno055`], [`mpu6050`]: drivers generic over `embedded_hal::i2c::I2c`, each owning its
+//!   constants; [`chips`]: what each [`Model`] is, from them.
 //! - [`fusion`]: Madgwick / Mahony (`ahrs` crate) for the MPU-6050.
 //! - [`mounting`]: sensor frame to body frame (REP-103: x forward, y left, z up).
 //! - [`msg`]: body-frame sample to `sensor_msgs/Imu`.
@@ -13,6 +14,7 @@
 //! - [`run`]: the acquisition thread: open with backoff, read at the rate, retry.
 
 pub mod bno055;
+pub mod chips;
 pub mod config;
 pub mod error;
 pub mod fusion;

@@ -17,6 +17,8 @@ use crate::{
     sensor::{ImuSensor, Model, STANDARD_GRAVITY, Sample},
 };
 
+/// The 7-bit addresses the chip can strap to: AD0 low 0x68 (GY-521 default), high 0x69.
+pub const ADDRESSES: &[u8] = &[0x68, 0x69];
 /// WHO_AM_I register.
 pub const REG_WHO_AM_I: u8 = 0x75;
 /// WHO_AM_I value of a genuine MPU-6050 (bits 6:1 are 0x34 whatever AD0 is).

@@ -27,22 +27,6 @@ impl Model {
             Model::Mpu6050 => "mpu6050",
         }
     }
-    /// The chip id register's value (BNO055 CHIP_ID 0x00, MPU-6050 WHO_AM_I 0x75).
-    pub fn chip_id(self) -> u8 {
-        match self {
-            Model::Bno055 => crate::bno055::CHIP_ID,
-            Model::Mpu6050 => crate::mpu6050::WHO_AM_I_VALUE,
-        }
-    }
-    /// The 7-bit addresses the chip can strap to.
-    pub fn addresses(self) -> &'static [u8] {
-        match self {
-            // COM3/ADR low 0x28 (Adafruit default), high 0x29.
-            Model::Bno055 => &[0x28, 0x29],
-            // AD0 low 0x68 (GY-521 default), high 0x69.
-            Model::Mpu6050 => &[0x68, 0x69],
-        }
-    }
 }
 
 impl fmt::Display for Model {
