@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Diagonal;
 use crate::leg::{IkError, LegJoints};
 use crate::robot::RobotDescription;
+pub use crate::trajectory::foot_trajectory;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -91,23 +92,6 @@ impl GaitParams {
     pub fn mid_stance_offsets(&self) -> (f64, f64) {
         let (x, _) = foot_trajectory(self.stride_length, self.foot_lift, 0.25);
         (self.fore_neutral_x + x, self.hind_neutral_x + x)
-    }
-}
-
-/// A foot's offset from its neutral point and its height, at leg cycle position `u`
-/// in `[0, 1)` (stance on `[0, 1/2)`, swing on `[1/2, 1)`).
-pub fn foot_trajectory(stride_length: f64, foot_lift: f64, u: f64) -> (f64, f64) {
-    let half = stride_length / 2.0;
-    if u < 0.5 {
-        let s = u / 0.5;
-        (half - stride_length * s, 0.0)
-    } else {
-        let s = (u - 0.5) / 0.5;
-        let pi_s = std::f64::consts::PI * s;
-        (
-            -half + stride_length * (1.0 - pi_s.cos()) / 2.0,
-            foot_lift * pi_s.sin(),
-        )
     }
 }
 

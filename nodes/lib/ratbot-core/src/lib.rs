@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod leg;
 pub mod robot;
 pub mod spine;
+pub mod trajectory;
 
 pub use balance::{BalanceError, BalanceTarget, balance_targets, solve_balance_flexion};
 pub use geometry::{Diagonal, Footholds, Geometry, com_distance, dis, footholds};

@@ -255,7 +255,8 @@ impl RobotDescription {
         for (field, links, neutral) in legs {
             for i in 0..=SAMPLES {
                 let u = i as f64 / SAMPLES as f64;
-                let (x, height) = crate::gait::foot_trajectory(g.stride_length, g.foot_lift, u);
+                let (x, height) =
+                    crate::trajectory::foot_trajectory(g.stride_length, g.foot_lift, u);
                 let foot = Point2::new(neutral + x, -(g.stance_height - height));
                 if let Err(e) = links.inverse(foot) {
                     return Err(RobotError::Invalid {

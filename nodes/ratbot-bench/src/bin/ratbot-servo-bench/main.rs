@@ -26,15 +26,9 @@ fn main() -> anyhow::Result<()> {
     ratbot_node::init_logging().map_err(|e| anyhow::anyhow!("{e}"))?;
     let link = std::env::temp_dir().join(format!("ratbot-servo-bench-{}", std::process::id()));
     if cli.faults {
-        print!(
-            "{}",
-            bus::faults_report(cli.estops, &link)?
-        );
+        print!("{}", bus::faults_report(cli.estops, &link)?);
         return Ok(());
     }
-    print!(
-        "{}",
-        bus::report(cli.servos, cli.cycles, &link)?
-    );
+    print!("{}", bus::report(cli.servos, cli.cycles, &link)?);
     Ok(())
 }
