@@ -11,11 +11,15 @@ use crate::{
 /// Environment variable with the default of `--rt-priority`.
 pub const ENV_RT_PRIORITY: &str = "RATBOT_RT_PRIORITY";
 
-/// Command-line flags every ratbot node flattens into its own clap parser.
-///
-/// Defaults come from the environment (`ROS_DOMAIN_ID`, `RATBOT_DDS_INTERFACES`,
-/// `RATBOT_RT_PRIORITY`);
-/// `--ros-args -r __node:=x -r __ns:=/y` remaps are applied by [`NodeArgs::apply_ros_args`].
+// Command-line flags every ratbot node flattens into its own clap parser. Defaults come
+// from the environment (`ROS_DOMAIN_ID`, `RATBOT_DDS_INTERFACES`, `RATBOT_RT_PRIORITY`);
+// `--ros-args -r __node:=x -r __ns:=/y` remaps are applied by `NodeArgs::apply_ros_args`.
+// Not a doc comment: clap takes a flattened struct's doc comment as the command's `about`,
+// which replaced every node's own description in its `--help`.
+#[cfg_attr(
+    doc,
+    doc = "Command-line flags every ratbot node flattens into its own clap parser (see the source comment)."
+)]
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct NodeArgs {
     /// ROS 2 node name (default: the node's built-in name).

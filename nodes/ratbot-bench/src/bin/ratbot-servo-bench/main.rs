@@ -6,6 +6,9 @@ use clap::Parser;
 mod bus;
 
 #[derive(Parser)]
+#[command(
+    about = "Servo bus bench: bytes per control cycle, loop rates, e-stop latency under bus faults (on the emulator)"
+)]
 struct Cli {
     /// Number of servos.
     #[arg(long, default_value_t = 9)]
