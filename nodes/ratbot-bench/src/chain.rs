@@ -9,9 +9,10 @@
 //! separately.
 
 use std::collections::HashSet;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use anyhow::Result;
+use ratbot_node::clock::wall_ns;
 use ratbot_node::ratbot_msgs::ratbot::GaitState;
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, qos};
@@ -27,13 +28,6 @@ pub struct ChainResult {
     pub extra: Summary,
     /// Gait states that never got a spine target.
     pub unmatched: usize,
-}
-
-fn wall_ns() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(0)
 }
 
 /// Runs until SIGINT/SIGTERM (or `max` elapses), counting after `warmup` from the first target.

@@ -2,7 +2,7 @@
 //! targets on `/joint_commands`; follows `/gait/command` and its ROS 2 parameters.
 
 use std::path::PathBuf;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
 use anyhow::Result;
 use clap::Parser;
@@ -13,7 +13,7 @@ use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState};
 use ratbot_node::ratbot_msgs::sensor_msgs::JointState;
 use ratbot_node::{
     NodeArgs, NodeBuilder, ParamDecl, ParamMirror, ParameterValue, Rate, Shutdown, Status,
-    Throttle, TickLog, init_logging, names::split_ros_args, qos,
+    Throttle, TickLog, init_logging, qos,
 };
 
 #[derive(Parser)]
@@ -52,9 +52,7 @@ const COMMAND_BATCH: usize = 256;
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     let robot = RobotDescription::load(cli.robot.as_deref())?;
     anyhow::ensure!(
         cli.rate.is_finite() && cli.rate > 0.0 && cli.rate <= 2000.0,
@@ -68,10 +66,7 @@ async fn main() -> Result<()> {
         limits.max_stride_frequency
     );
 
-    let origin_ns = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(0);
+    let origin_ns = ratbot_node::clock::wall_ns();
     let check_robot = robot.clone();
     let gait_robot = robot.clone();
     let mut gait = GaitShell::new(robot, origin_ns);
@@ -116,7 +111,10 @@ async fn main() -> Result<()> {
     let mut rate = Rate::new(cli.rate);
     // Stamp tick n with the wall-clock time it was due (rate start + n periods), not the
     // time before the node was built, so receivers can measure latency from a stamp.
-    gait = GaitShell::new(gait_robot, wall_ns_at(rate.start(), origin_ns));
+    gait = GaitShell::new(
+        gait_robot,
+        ratbot_node::clock::wall_ns_at(rate.start(), origin_ns),
+    );
     gait.set_stride_frequency(cli.stride_frequency);
     if let Some(lease) = cli.command_lease {
         gait.set_command_lease(lease, cli.command_lease_ramp)
@@ -149,9 +147,9 @@ async fn main() -> Result<()> {
                 }
                 let dt = period * (1 + tick.missed) as f64;
                 for step in gait.tick(dt) {
-                    publish_or_log(&state_pub, step.state);
+                    state_pub.publish_or_warn(step.state);
                     match step.joints {
-                        Ok(j) => publish_or_log(&joints_pub, j),
+                        Ok(j) => joints_pub.publish_or_warn(j),
                         Err(e) => tracing::error!("no leg targets this step: {e}"),
                     }
                 }
@@ -303,20 +301,4 @@ fn report_refusal(
         .kv("field", e.field())
         .kv("refused_total", refused)
         .kv("stride_frequency_in_effect", in_effect)]);
-}
-
-/// Wall-clock nanoseconds at monotonic instant `at` (in the past), or `fallback`.
-fn wall_ns_at(at: std::time::Instant, fallback: i64) -> i64 {
-    let ago = at.elapsed();
-    SystemTime::now()
-        .checked_sub(ago)
-        .and_then(|t| t.duration_since(UNIX_EPOCH).ok())
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(fallback)
-}
-
-fn publish_or_log<M: serde::Serialize>(p: &ratbot_node::TypedPublisher<M>, msg: M) {
-    if let Err(e) = p.publish(msg) {
-        tracing::warn!("{e}");
-    }
 }

@@ -18,7 +18,7 @@ use ratbot_imu::{
     mpu6050::{GyroBias, Mpu6050Sensor},
     run::{Output, Pipeline, RunConfig, run},
 };
-use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, init_logging, names::split_ros_args, qos};
+use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, init_logging, qos};
 
 #[derive(Parser)]
 #[command(about = "IMU node of the ratbot (BNO055 or MPU-6050 on Linux I2C)")]
@@ -69,9 +69,7 @@ fn open(cfg: &ImuConfig) -> Result<Box<dyn ImuSensor>, ImuError> {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> anyhow::Result<()> {
     init_logging().map_err(|e| anyhow!("{e}"))?;
-    let (args, ros_args) = split_ros_args(std::env::args()).map_err(|e| anyhow!("{e}"))?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node).map_err(|e| anyhow!("{e}"))?;
     let cfg = ImuConfig::load(&cli.config)?;
     let target = Target {
         bus: cfg.bus.clone(),

@@ -98,14 +98,7 @@ impl Pipeline {
     }
 }
 
-/// Wall-clock time now, as a message stamp.
-pub fn stamp_now() -> Time {
-    let ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-        .unwrap_or(0);
-    Time::from_nanos(ns)
-}
+pub use ratbot_node::clock::stamp_now;
 
 /// Sleeps up to `d`, waking early when `stop` is set.
 fn sleep_unless_stopped(d: Duration, stop: &AtomicBool) {

@@ -12,7 +12,7 @@ mod faults;
 mod viz;
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use anyhow::{Result, ensure};
 use clap::Parser;
@@ -22,8 +22,7 @@ use ratbot_node::ratbot_msgs::{
     builtin_interfaces::Time, nav_msgs::Odometry, sensor_msgs::Imu, sensor_msgs::JointState,
 };
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, Rate, Shutdown, Status, Throttle, bounded, init_logging,
-    names::split_ros_args, qos,
+    NodeArgs, NodeBuilder, ParamDecl, Rate, Shutdown, Status, Throttle, bounded, init_logging, qos,
 };
 use ratbot_sim::{SimInputs, SimModel, SimParams, joint_vector};
 
@@ -104,9 +103,7 @@ fn plan(cli: &Cli) -> Result<FaultPlan> {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     ensure!(
         cli.rate.is_finite() && cli.rate > 0.0 && cli.rate <= 5000.0,
         "--rate must be in (0, 5000] Hz"
@@ -154,10 +151,7 @@ async fn main() -> Result<()> {
 
     let dt = 1.0 / cli.rate;
     let mut rate = Rate::new(cli.rate * cli.speed);
-    let origin_ns = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(0);
+    let origin_ns = ratbot_node::clock::wall_ns();
     let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
     let mut viz = viz::Viz::new(&mut node, &robot, stamp(0.0))?;
     let mut refused_total = 0u64;
@@ -209,19 +203,19 @@ async fn main() -> Result<()> {
                 }
                 let Some(out) = out else { continue };
                 let t = stamp(out.time);
-                publish_or_log(&joints_pub, convert::joint_states(&out, t));
+                joints_pub.publish_or_warn(convert::joint_states(&out, t));
                 if faults.imu_dropped(out.time) {
                     imu_withheld += 1;
                 } else {
                     let extra = faults.at(out.time).extra_imu_noise;
-                    publish_or_log(&imu_pub, convert::imu(&out, &params, extra, t));
+                    imu_pub.publish_or_warn(convert::imu(&out, &params, extra, t));
                 }
                 // The trunk's pose: the twin's own (x, y, height), the reduced model's walked x.
                 let trunk = sim.trunk_pose(&out, model.stance_height);
                 let mut odom = convert::odometry(&out, model.stance_height, t);
                 let p = trunk.translation.vector;
                 (odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z) = (p.x, p.y, p.z);
-                publish_or_log(&odom_pub, odom);
+                odom_pub.publish_or_warn(odom);
                 if let Some(v) = viz.as_mut() {
                     v.publish(&out, &trunk, t);
                 }
@@ -258,10 +252,4 @@ async fn main() -> Result<()> {
     drop((commands, joints_pub, imu_pub, odom_pub, diag));
     node.close().await;
     Ok(())
-}
-
-fn publish_or_log<M: serde::Serialize>(p: &ratbot_node::TypedPublisher<M>, msg: M) {
-    if let Err(e) = p.publish(msg) {
-        tracing::warn!("{e}");
-    }
 }

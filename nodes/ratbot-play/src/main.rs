@@ -15,7 +15,7 @@ use ratbot_bag::names::{dds_topic_from_ros, split_ros_type};
 use ratbot_bag::{Bag, BagMessage};
 use ratbot_node::ros2_client::QosProfile;
 use ratbot_node::ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, init_logging, names::split_ros_args};
+use ratbot_node::{NodeArgs, NodeBuilder, Shutdown, init_logging};
 use rustdds::{QosPolicies, RepresentationIdentifier as Rep, Timestamp, TopicKind};
 
 use crate::raw::{Le, Payload, RawSer};
@@ -83,9 +83,7 @@ fn parse_remaps(items: &[String]) -> Result<BTreeMap<String, String>> {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     ensure!(cli.rate.is_finite() && cli.rate > 0.0, "--rate must be > 0");
     ensure!(
         cli.start_offset.is_finite() && cli.start_offset >= 0.0,

@@ -14,9 +14,7 @@ use clap::Parser;
 use ratbot_bag::{BagWriter, ChannelId, RATBOT_METADATA, SplitPolicy, TopicSpec, WriterOptions};
 use ratbot_node::ros2_client::QosProfile;
 use ratbot_node::ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ratbot_node::{
-    Diagnostics, NodeArgs, NodeBuilder, Shutdown, Status, init_logging, names::split_ros_args,
-};
+use ratbot_node::{Diagnostics, NodeArgs, NodeBuilder, Shutdown, Status, init_logging};
 use rustdds::{GUID, QosPolicies, TopicKind};
 use tokio::sync::mpsc;
 
@@ -222,9 +220,7 @@ fn reader_qos(req: ratbot_bag::RecordedQos, depth: usize) -> QosPolicies {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     if cli.bench {
         return bench::run();
     }

@@ -9,12 +9,10 @@ use std::{
 
 use anyhow::{Context, bail};
 use clap::Parser;
+use ratbot_node::clock::stamp_now;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, Shutdown, init_logging,
-    names::split_ros_args,
-    qos,
+    NodeArgs, NodeBuilder, Shutdown, init_logging, qos,
     ratbot_msgs::{
-        builtin_interfaces::Time,
         sensor_msgs::JointState,
         std_msgs::{Bool, Header},
     },
@@ -53,14 +51,6 @@ struct Cli {
     diagnostics_hz: f64,
 }
 
-fn stamp_now() -> Time {
-    let ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-        .unwrap_or(0);
-    Time::from_nanos(ns)
-}
-
 /// Checks (and lowers) the USB latency timer; returns the value in force, which every
 /// transaction's timeout must allow for.
 fn check_latency(port: &str) -> Duration {
@@ -93,9 +83,8 @@ fn check_latency(port: &str) -> Duration {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> anyhow::Result<()> {
     init_logging().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (args, ros_args) = split_ros_args(std::env::args()).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli =
+        ratbot_node::parse_cli(|c: &mut Cli| &mut c.node).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut map = ServoMap::load(&cli.map)?;
     if let Some(p) = &cli.port {
         map.bus.port = p.clone();

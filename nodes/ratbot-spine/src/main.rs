@@ -16,7 +16,7 @@ use ratbot_node::ratbot_msgs::ratbot::{GaitCommand, GaitState, SpineState};
 use ratbot_node::ratbot_msgs::sensor_msgs::{Imu, JointState};
 use ratbot_node::{
     NodeArgs, NodeBuilder, ParamDecl, ParamMirror, ParameterValue, Shutdown, Status, Throttle,
-    init_logging, names::split_ros_args, qos,
+    init_logging, qos,
 };
 
 #[derive(Parser)]
@@ -48,9 +48,7 @@ const COMMAND_BATCH: usize = 256;
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     let robot = RobotDescription::load(cli.robot.as_deref())?;
     let mut limits = CommandLimits::for_robot(&robot);
     limits.max_stride_frequency = cli.max_stride_frequency;

@@ -12,6 +12,7 @@ use anyhow::{Result, ensure};
 use clap::Parser;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use ratbot_core::RobotDescription;
+use ratbot_node::clock::stamp_now as now;
 use ratbot_node::ratbot_msgs::{
     builtin_interfaces::Time,
     geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3},
@@ -19,9 +20,7 @@ use ratbot_node::ratbot_msgs::{
     std_msgs::{self, Header},
     tf2_msgs::TFMessage,
 };
-use ratbot_node::{
-    NodeArgs, NodeBuilder, Rate, Shutdown, init_logging, names::split_ros_args, qos,
-};
+use ratbot_node::{NodeArgs, NodeBuilder, Rate, Shutdown, init_logging, qos};
 use ratbot_sim::joints::{JOINT_COUNT, joint_index};
 use ratbot_twin::urdf::{BASE_LINK, Tree};
 
@@ -68,14 +67,6 @@ fn stamped(stamp: Time, parent: &str, child: &str, t: &Isometry3<f64>) -> Transf
     }
 }
 
-fn now() -> Time {
-    let ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(0);
-    Time::from_nanos(ns)
-}
-
 /// The IMU's orientation as the trunk's, or `None` for a non-finite or zero quaternion.
 fn attitude(q: &Quaternion) -> Option<UnitQuaternion<f64>> {
     let raw = nalgebra::Quaternion::new(q.w, q.x, q.y, q.z);
@@ -86,9 +77,7 @@ fn attitude(q: &Quaternion) -> Option<UnitQuaternion<f64>> {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<()> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     ensure!(
         cli.rate.is_finite() && cli.rate > 0.0 && cli.rate <= 1000.0,
         "--rate must be in (0, 1000] Hz"

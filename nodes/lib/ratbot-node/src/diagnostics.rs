@@ -1,7 +1,6 @@
 //! `/diagnostics` publishing: `diagnostic_msgs/DiagnosticArray` with `"<node>: <thing>"` names.
 
 use ratbot_msgs::{
-    builtin_interfaces::Time,
     diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue},
     std_msgs::Header,
 };
@@ -132,13 +131,9 @@ fn bounded_array(
     hardware_id: &str,
     statuses: impl IntoIterator<Item = Status>,
 ) -> DiagnosticArray {
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-        .unwrap_or(0);
     DiagnosticArray {
         header: Header {
-            stamp: Time::from_nanos(now),
+            stamp: crate::clock::stamp_now(),
             frame_id: String::new(),
         },
         status: statuses

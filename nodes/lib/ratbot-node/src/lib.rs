@@ -15,6 +15,7 @@
 //! - [`testing`]: guard for tests that need the private network namespace.
 
 pub mod bounded;
+pub mod clock;
 pub mod context;
 pub mod diagnostics;
 pub mod error;
@@ -34,7 +35,7 @@ pub use bounded::Throttle;
 pub use context::DdsConfig;
 pub use diagnostics::{Diagnostics, Status};
 pub use error::{NodeError, Result};
-pub use names::NodeArgs;
+pub use names::{NodeArgs, parse_cli};
 pub use node::{NodeBuilder, RatNode};
 pub use params::{ParamChange, ParamDecl, ParamMirror, Params};
 pub use pubsub::{TypedPublisher, TypedSubscription};

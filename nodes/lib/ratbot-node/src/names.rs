@@ -98,6 +98,16 @@ pub struct RosArgs {
     pub remaps: Vec<(String, String)>,
 }
 
+/// The prologue every node's `main` shares: `--ros-args` apart, the node's own flags by clap
+/// (which exits with its message on a bad flag or `--help`), then the remaps onto the
+/// node's [`NodeArgs`]: `let cli: Cli = parse_cli(|c: &mut Cli| &mut c.node)?;`.
+pub fn parse_cli<C: clap::Parser>(node_args: impl FnOnce(&mut C) -> &mut NodeArgs) -> Result<C> {
+    let (args, ros) = split_ros_args(std::env::args())?;
+    let mut cli = C::parse_from(args);
+    node_args(&mut cli).apply_ros_args(&ros);
+    Ok(cli)
+}
+
 /// Splits `--ros-args ... [--]` sections out of `args`; returns the rest (for clap) and the parsed section.
 ///
 /// Understands `-r/--remap from:=to`; other ROS arguments (`-p`, `--log-level`, ...) are

@@ -38,6 +38,13 @@ impl<M: Serialize> TypedPublisher<M> {
             reason: e.to_string(),
         })
     }
+    /// Publishes, logging a failure as a WARN instead of returning it: for loops that go
+    /// on whatever one sample's fate.
+    pub fn publish_or_warn(&self, msg: M) {
+        if let Err(e) = self.publish(msg) {
+            tracing::warn!("{e}");
+        }
+    }
     /// The ROS topic name.
     pub fn topic(&self) -> &str {
         &self.topic
