@@ -8,6 +8,7 @@ pub mod adaptive;
 pub mod balance;
 pub mod gait;
 pub mod geometry;
+pub mod joints;
 pub mod leg;
 pub mod robot;
 pub mod spine;

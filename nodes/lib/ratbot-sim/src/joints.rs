@@ -6,9 +6,7 @@ use ratbot_core::leg::LegJoints;
 
 pub const JOINT_COUNT: usize = 9;
 
-pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
-    "lf_hip", "lf_knee", "rf_hip", "rf_knee", "lh_hip", "lh_knee", "rh_hip", "rh_knee", "spine",
-];
+pub const JOINT_NAMES: [&str; JOINT_COUNT] = ratbot_core::joints::ALL_JOINTS;
 
 /// Index of the spine joint.
 pub const SPINE: usize = 8;
