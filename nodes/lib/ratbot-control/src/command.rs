@@ -115,6 +115,24 @@ mod tests {
         CommandLimits::for_robot(&RobotDescription::rat())
     }
 
+    /// The core's controller codes are the `.msg` constants: one vocabulary on both sides.
+    #[test]
+    fn controller_codes_are_the_message_constants() {
+        use ratbot_core::ControllerKind as K;
+        use ratbot_msgs::ratbot::GaitCommand as C;
+        let pairs = [
+            (K::NonSpine, C::NON_SPINE),
+            (K::Spine, C::SPINE),
+            (K::BalanceSpine, C::BALANCE_SPINE),
+            (K::AdaptiveBalanceSpine, C::ADAPTIVE_BALANCE_SPINE),
+        ];
+        assert_eq!(pairs.len(), K::ALL.len());
+        for (k, c) in pairs {
+            assert_eq!(k.code(), c, "{k:?}");
+            assert_eq!(K::from_code(c), Some(k));
+        }
+    }
+
     fn cmd(f: f64, c: u8, a: f64) -> GaitCommand {
         GaitCommand {
             stride_frequency: f,
