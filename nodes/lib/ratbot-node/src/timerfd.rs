@@ -8,34 +8,39 @@
 //! `epoll_wait`, so the wake-up costs no extra thread and no hand-off.
 
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::fd::{AsFd, AsRawFd, RawFd};
 use std::time::{Duration, Instant};
 
+use nix::errno::Errno;
+use nix::sys::time::TimeSpec;
+use nix::sys::timerfd::{self, ClockId, Expiration, TimerFlags, TimerSetTimeFlags};
 use tokio::io::{Interest, unix::AsyncFd};
+
+/// nix's timerfd, as the raw fd tokio's reactor registers.
+#[derive(Debug)]
+struct Fd(timerfd::TimerFd);
+
+impl AsRawFd for Fd {
+    fn as_raw_fd(&self) -> RawFd {
+        self.0.as_fd().as_raw_fd()
+    }
+}
 
 /// One-shot relative timerfd on `CLOCK_MONOTONIC` (the clock behind `Instant` on Linux).
 #[derive(Debug)]
 pub(crate) struct TimerFd {
-    fd: AsyncFd<OwnedFd>,
+    fd: AsyncFd<Fd>,
 }
 
 impl TimerFd {
     /// Needs a tokio runtime with IO enabled (`enable_all`/`enable_io`; every ratbot node has it).
     pub(crate) fn new() -> io::Result<Self> {
-        // SAFETY: timerfd_create takes no pointers; it returns a new fd or -1.
-        let raw = unsafe {
-            libc::timerfd_create(
-                libc::CLOCK_MONOTONIC,
-                libc::TFD_NONBLOCK | libc::TFD_CLOEXEC,
-            )
-        };
-        if raw < 0 {
-            return Err(io::Error::last_os_error());
-        }
-        // SAFETY: `raw` is a freshly created fd that nothing else owns.
-        let fd = unsafe { OwnedFd::from_raw_fd(raw) };
-        // SAFETY: an OwnedFd's raw fd stays open and unchanged until the AsyncFd drops it.
-        let fd = unsafe { AsyncFd::register_with_interest(fd, Interest::READABLE) }?;
+        let timer = timerfd::TimerFd::new(
+            ClockId::CLOCK_MONOTONIC,
+            TimerFlags::TFD_NONBLOCK | TimerFlags::TFD_CLOEXEC,
+        )?;
+        // SAFETY: the timerfd's raw fd stays open and unchanged until the AsyncFd drops it.
+        let fd = unsafe { AsyncFd::register_with_interest(Fd(timer), Interest::READABLE) }?;
         Ok(Self { fd })
     }
 
@@ -49,52 +54,25 @@ impl TimerFd {
             }
             self.arm(deadline - now)?;
             let mut guard = self.fd.readable().await?;
-            let mut buf = [0u8; 8];
-            // SAFETY: reads at most 8 bytes into an 8-byte stack buffer.
-            let n = unsafe {
-                libc::read(
-                    self.fd.get_ref().as_raw_fd(),
-                    buf.as_mut_ptr().cast(),
-                    buf.len(),
-                )
-            };
-            if n < 0 {
-                let e = io::Error::last_os_error();
-                if e.kind() == io::ErrorKind::WouldBlock {
+            match self.fd.get_ref().0.wait() {
+                Err(Errno::EAGAIN) => {
                     guard.clear_ready();
                     continue;
                 }
-                return Err(e);
+                Err(e) => return Err(e.into()),
+                // Expired; loop once more in case a stale expiration woke us early.
+                Ok(()) => {}
             }
-            // Expired; loop once more in case a stale expiration woke us early.
         }
     }
 
     fn arm(&self, after: Duration) -> io::Result<()> {
         // A zero it_value would disarm the timer instead of firing it.
         let after = after.max(Duration::from_nanos(1));
-        let spec = libc::itimerspec {
-            it_interval: libc::timespec {
-                tv_sec: 0,
-                tv_nsec: 0,
-            },
-            it_value: libc::timespec {
-                tv_sec: after.as_secs().min(i64::MAX as u64) as libc::time_t,
-                tv_nsec: after.subsec_nanos() as libc::c_long,
-            },
-        };
-        // SAFETY: `spec` is a valid itimerspec; the old-value pointer may be null.
-        let rc = unsafe {
-            libc::timerfd_settime(
-                self.fd.get_ref().as_raw_fd(),
-                0,
-                &spec,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc < 0 {
-            return Err(io::Error::last_os_error());
-        }
+        self.fd.get_ref().0.set(
+            Expiration::OneShot(TimeSpec::from_duration(after)),
+            TimerSetTimeFlags::empty(),
+        )?;
         Ok(())
     }
 }
