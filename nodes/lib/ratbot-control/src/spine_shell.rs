@@ -5,7 +5,8 @@
 //! states and commands through it reproduces the recorded spine output bit for bit.
 
 use ratbot_core::adaptive::{Adaptive, AdaptiveConfig};
-use ratbot_core::spine::{self, SpineInputs, SpineState};
+use ratbot_core::spine::{SpineInputs, SpineState};
+use ratbot_core::spine_command::step_spine;
 use ratbot_core::{
     BalanceError, ControllerKind, Diagonal, Geometry, RobotDescription, dis, solve_balance_flexion,
 };
@@ -200,12 +201,15 @@ impl SpineShell {
             balance_flexion: r_tb,
         };
         let prev = self.state.unwrap_or_else(|| SpineState::new(&inputs));
-        let (next, out) = spine::step(&prev, &inputs, dt);
-        self.state = Some(next);
-
-        let command = self.adaptive.command(&out, active, dt);
-        let [lo, hi] = self.robot.spine.limits;
-        let flexion = command.clamp(lo, hi);
+        let stepped = step_spine(
+            &prev,
+            &inputs,
+            &mut self.adaptive,
+            self.robot.spine.limits,
+            dt,
+        );
+        self.state = Some(stepped.state);
+        let (out, command, flexion) = (stepped.out, stepped.out.flexion, stepped.flexion);
         self.feedback.on_command(msg.header.stamp, flexion);
         let (l_f, l_h) = match diagonal {
             Diagonal::LfRh => (msg.stride_offset[0], msg.stride_offset[3]),

@@ -12,6 +12,7 @@ pub mod joints;
 pub mod leg;
 pub mod robot;
 pub mod spine;
+pub mod spine_command;
 pub mod trajectory;
 
 pub use balance::{BalanceError, BalanceTarget, balance_targets, solve_balance_flexion};

@@ -5,6 +5,7 @@
 use ratbot_core::adaptive::{Adaptive, AdaptiveConfig};
 use ratbot_core::gait::{self, GaitInputs, GaitParams, GaitState};
 use ratbot_core::spine::{self, ControllerKind, SpineInputs, SpineState};
+use ratbot_core::spine_command::step_spine;
 use ratbot_core::{RobotDescription, balance_targets};
 use ratbot_sim::closed_loop::{ClosedLoopError, RunSpec, Sample, adapt, calibrated_targets};
 use ratbot_sim::joints::{JOINT_COUNT, SPINE, joint_vector};
@@ -118,12 +119,16 @@ impl TwinLoop {
         self.gait = g;
         let legs = gait::joint_targets(&self.robot, &self.gait_params, &out).map_err(ik)?;
         self.spine_inputs.gait_phase = g.unwrapped_phase();
-        let (s, mut spine_out) = spine::step(&self.spine, &self.spine_inputs, dt);
-        self.spine = s;
+        let stepped = step_spine(
+            &self.spine,
+            &self.spine_inputs,
+            &mut self.adaptive,
+            self.robot.spine.limits,
+            dt,
+        );
+        self.spine = stepped.state;
+        let (spine_out, command) = (stepped.out, stepped.flexion);
         let adaptive = self.spine_inputs.controller == ControllerKind::AdaptiveBalanceSpine;
-        spine_out.flexion = self.adaptive.command(&spine_out, adaptive, dt);
-        let [lo, hi] = self.robot.spine.limits;
-        let command = spine_out.flexion.clamp(lo, hi);
         let targets: [f64; JOINT_COUNT] = joint_vector(&legs, command);
         let (sim, extra) = self.twin.step(
             &SimInputs {
