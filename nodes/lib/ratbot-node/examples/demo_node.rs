@@ -4,11 +4,12 @@
 
 use clap::Parser;
 use ratbot_node::{
-    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Rate, Shutdown, Status, init_logging,
-    names::split_ros_args, qos, ratbot_msgs::std_msgs::Header,
+    NodeArgs, NodeBuilder, ParamDecl, ParameterValue, Rate, Shutdown, Status, init_logging, qos,
+    ratbot_msgs::std_msgs::Header,
 };
 
 #[derive(Parser)]
+#[command(about = "Demo ratbot node: the shape every node's main has")]
 struct Cli {
     #[command(flatten)]
     node: NodeArgs,
@@ -20,9 +21,7 @@ struct Cli {
 #[tokio::main(flavor = "current_thread")]
 async fn main() -> Result<(), Box<dyn std::error::Error>> {
     init_logging()?;
-    let (args, ros_args) = split_ros_args(std::env::args())?;
-    let mut cli = Cli::parse_from(args);
-    cli.node.apply_ros_args(&ros_args);
+    let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
 
     let mut node = NodeBuilder::new("demo")
         .args(&cli.node)
