@@ -4,123 +4,13 @@
 //! The binaries are the workspace's own build output next to the test executable
 //! (`target/<profile>/`); `launch-scripts/test.sh` builds them before running tests.
 
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+/// The node processes of a test (in `ratbot_node::testing`, shared with every crate's tests).
+pub use ratbot_node::testing::{NodeProcess, bin_dir};
 use ratbot_node::{DdsConfig, NodeBuilder, RatNode, TypedSubscription, testing::require_netns};
 
 pub mod lab;
-
-/// Where cargo put the workspace's binaries for this profile.
-pub fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/<profile>/deps/<test> -> target/<profile>
-    exe.parent()
-        .and_then(|deps| deps.parent())
-        .expect("target/<profile> above the test executable")
-        .to_path_buf()
-}
-
-/// A child process that is stopped (SIGINT, then SIGKILL) when dropped.
-pub struct NodeProcess {
-    pub name: String,
-    child: Child,
-    pub log: PathBuf,
-}
-
-impl NodeProcess {
-    /// Starts `target/<profile>/<bin> args...` with `ROS_DOMAIN_ID=domain`.
-    pub fn start(bin: &str, domain: u16, args: &[&str]) -> Self {
-        require_netns();
-        let path = bin_dir().join(bin);
-        assert!(
-            path.exists(),
-            "{} is not built: run the tests with launch-scripts/test.sh (it builds every binary first)",
-            path.display()
-        );
-        let mut cmd = Command::new(&path);
-        cmd.args(args).env("ROS_DOMAIN_ID", domain.to_string());
-        Self::spawn(bin, domain, cmd)
-    }
-
-    /// Starts `cmd` with its output in a log file named after `name` and `domain`.
-    pub fn spawn(name: &str, domain: u16, mut cmd: Command) -> Self {
-        require_netns();
-        let log = std::env::temp_dir().join(format!(
-            "ratbot-test-{}-{domain}-{}.log",
-            name.replace('/', "_"),
-            std::process::id()
-        ));
-        let file = std::fs::File::create(&log).expect("log file");
-        let child = cmd
-            .stdin(Stdio::null())
-            .stdout(file.try_clone().expect("log file"))
-            .stderr(file)
-            .spawn()
-            .unwrap_or_else(|e| panic!("start {name}: {e}"));
-        NodeProcess {
-            name: name.to_string(),
-            child,
-            log,
-        }
-    }
-
-    /// Panics (with the node's log) if the process has exited.
-    pub fn assert_running(&mut self) {
-        if let Ok(Some(status)) = self.child.try_wait() {
-            let log = std::fs::read_to_string(&self.log).unwrap_or_default();
-            panic!("{} exited with {status}; log:\n{log}", self.name);
-        }
-    }
-
-    /// Sends SIGINT and waits up to 5 s for a clean exit; returns the exit code.
-    pub fn interrupt(&mut self) -> Option<i32> {
-        let pid = self.child.id() as i32;
-        // SAFETY: plain kill(2) on our own child's pid.
-        unsafe { libc::kill(pid, libc::SIGINT) };
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                return status.code();
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        None
-    }
-
-    /// The process id.
-    pub fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
-    /// Resident set size now, bytes (`VmRSS` in `/proc/<pid>/status`); 0 if unreadable.
-    pub fn rss_bytes(&self) -> u64 {
-        std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))
-            .ok()
-            .and_then(|s| {
-                s.lines()
-                    .find_map(|l| l.strip_prefix("VmRSS:"))
-                    .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-            })
-            .map(|kb| kb * 1024)
-            .unwrap_or(0)
-    }
-
-    pub fn log_text(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-}
-
-impl Drop for NodeProcess {
-    fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            self.interrupt();
-        }
-    }
-}
 
 /// A test's own node on `domain`.
 pub fn client(name: &str, domain: u16) -> RatNode {

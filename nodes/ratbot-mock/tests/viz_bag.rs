@@ -71,7 +71,7 @@ fn recorded_tf_decodes_with_mcap_ros2() {
     graph.spawn("mock", mock_bin(), &args(&["--sim", sim]), domain);
     let deadline = Instant::now() + DISCOVERY_TIMEOUT;
     loop {
-        let (_, rec) = &mut graph.children[0];
+        let rec = &mut graph.children[0];
         if let Ok(Some(status)) = rec.try_wait() {
             assert!(status.success(), "ratbot-record: {status}");
             break;

@@ -13,7 +13,9 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
+
+pub use ratbot_node::testing::NodeProcess;
 use std::time::Duration;
 
 pub fn require_netns() {
@@ -46,10 +48,10 @@ pub fn sibling_bin(name: &str) -> PathBuf {
     p
 }
 
-/// Child processes killed when dropped.
+/// The test's node processes ([`NodeProcess`], the test kit's), killed when dropped.
 #[derive(Default)]
 pub struct Graph {
-    pub children: Vec<(String, Child)>,
+    pub children: Vec<NodeProcess>,
 }
 
 impl Graph {
@@ -58,37 +60,26 @@ impl Graph {
     }
 
     pub fn spawn(&mut self, name: &str, bin: PathBuf, args: &[String], domain: u16) {
-        let child = Command::new(bin)
-            .args(args)
+        let mut cmd = Command::new(bin);
+        cmd.args(args)
             .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("RUST_LOG", "error")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        self.children.push((name.to_string(), child));
+            .env("RUST_LOG", "error");
+        self.children.push(NodeProcess::spawn(name, domain, cmd));
     }
 
-    /// Names of the children that have exited.
+    /// Names of the children that have exited (their logs are in `children[i].log`).
     pub fn exited(&mut self) -> Vec<String> {
         self.children
             .iter_mut()
-            .filter_map(|(n, c)| match c.try_wait() {
-                Ok(None) => None,
-                _ => Some(n.clone()),
-            })
+            .filter_map(|c| (!c.running()).then(|| c.name.clone()))
             .collect()
     }
 }
 
 impl Drop for Graph {
     fn drop(&mut self) {
-        for (_, c) in &mut self.children {
-            let _ = c.kill();
-        }
-        for (_, c) in &mut self.children {
-            let _ = c.wait();
+        for c in &mut self.children {
+            c.kill();
         }
     }
 }
