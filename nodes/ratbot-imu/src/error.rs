@@ -3,7 +3,7 @@
 
 use embedded_hal::i2c::ErrorKind;
 
-use crate::sensor::Model;
+use crate::model::Model;
 
 /// Why a sensor could not be opened, set up or read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -19,6 +19,7 @@ pub mod config;
 pub mod error;
 pub mod fusion;
 pub mod health;
+pub mod model;
 pub mod mounting;
 pub mod mpu6050;
 pub mod msg;

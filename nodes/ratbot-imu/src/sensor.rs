@@ -1,42 +1,13 @@
 //! What every IMU driver gives: one [`Sample`] per [`ImuSensor::read`], in the sensor's own
 //! axes and SI units. Mounting and fusion come after, the same for every model.
 
-use std::fmt;
-
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::error::ImuError;
+pub use crate::model::Model;
 
 /// Standard gravity, m/s^2 (the MPU-6050 reports in g).
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
-
-/// The supported chips.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Model {
-    /// Bosch BNO055: accelerometer, gyroscope, magnetometer and on-chip fusion.
-    Bno055,
-    /// InvenSense MPU-6050: accelerometer and gyroscope, no fusion used here.
-    Mpu6050,
-}
-
-impl Model {
-    /// Config spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Model::Bno055 => "bno055",
-            Model::Mpu6050 => "mpu6050",
-        }
-    }
-}
-
-impl fmt::Display for Model {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Model::Bno055 => "BNO055",
-            Model::Mpu6050 => "MPU-6050",
-        })
-    }
-}
 
 /// One reading in the sensor's axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
