@@ -156,16 +156,20 @@ async fn wire_roll_matches_in_process_and_balance_spine_rolls_less() {
         for c in [ControllerKind::NonSpine, ControllerKind::BalanceSpine] {
             let p = in_process(c, f);
             let mut w = on_the_wire(c, f, domain).await;
-            if (w - p).abs() > ABS_TOL + REL_TOL * p.abs() {
-                // DDS delays on a loaded machine (not in the in-process model) can spoil one
-                // run near the 2.1 Hz tilt resonance: measure once more, on domains 68-71.
+            // DDS delays on a loaded machine (not in the in-process model) can spoil a run
+            // near the 2.1 Hz tilt resonance: measure up to twice more, on domains 68-71
+            // and 72-75 (at load 8, with other builds running, one more was not always enough).
+            for again in [7, 11] {
+                if (w - p).abs() <= ABS_TOL + REL_TOL * p.abs() {
+                    break;
+                }
                 eprintln!(
                     "{f} Hz {}: wire {:.3} deg vs in-process {:.3} deg, measuring again",
                     c.name(),
                     w.to_degrees(),
                     p.to_degrees()
                 );
-                w = on_the_wire(c, f, domain + 7).await;
+                w = on_the_wire(c, f, domain + again).await;
             }
             domain += 1;
             report.push(format!(
