@@ -9,9 +9,10 @@
 use std::time::{Duration, Instant};
 
 use ratbot_servo::{
-    BusError, DynamixelBus, HardwareError, JointServo, Model, ServoBus, ServoMap,
+    BridgeRegisters, BusError, DynamixelBus, HardwareError, JointServo, Model, ServoBus, ServoMap,
     bus::le,
     control_table::{self as ct, status_error},
+    models::Field,
     wire::Timing,
 };
 
@@ -60,6 +61,11 @@ pub enum StartupError {
     /// An e-stop or shutdown came first.
     #[error("interrupted")]
     Interrupted,
+}
+
+/// A field's size as a read length.
+fn len(f: Field) -> u8 {
+    u8::try_from(f.size).unwrap_or(u8::MAX)
 }
 
 /// The least slack of a bring-up transaction (the cycle's is the map's).
@@ -142,6 +148,7 @@ fn retry<T>(n: u32, mut f: impl FnMut() -> Result<T, BusError>) -> Result<T, Bus
 /// between transactions.
 fn configure(
     bus: &mut DynamixelBus,
+    regs: &BridgeRegisters,
     j: &JointServo,
     return_delay_us: u32,
     retries: u32,
@@ -162,8 +169,10 @@ fn configure(
             Ok(())
         }
     };
-    let (m, _) = retry(retries, || bus.read(id, ct::MODEL_NUMBER, 2))
-        .map_err(|e| cfg_err("(read) Model Number", e))?;
+    let (m, _) = retry(retries, || {
+        bus.read(id, regs.model_number.addr, len(regs.model_number))
+    })
+    .map_err(|e| cfg_err("(read) Model Number", e))?;
     let found = le::u16(&m).unwrap_or(0);
     if found != j.model.model_number() {
         return Err(StartupError::WrongModel {
@@ -176,19 +185,21 @@ fn configure(
     step(Ok(()))?;
     // EEPROM (mode, return delay, limits) is writable only with torque off.
     step(
-        retry(retries, || bus.write(id, ct::TORQUE_ENABLE, &[0]))
+        retry(retries, || bus.write(id, regs.torque_enable.addr, &[0]))
             .map(drop)
             .map_err(|e| cfg_err("Torque Enable = 0", e)),
     )?;
     let rdt = (return_delay_us / 2) as u8;
     step(
-        retry(retries, || bus.write(id, ct::RETURN_DELAY_TIME, &[rdt]))
-            .map(drop)
-            .map_err(|e| cfg_err("Return Delay Time", e)),
+        retry(retries, || {
+            bus.write(id, regs.return_delay_time.addr, &[rdt])
+        })
+        .map(drop)
+        .map_err(|e| cfg_err("Return Delay Time", e)),
     )?;
     step(
         retry(retries, || {
-            bus.write(id, ct::OPERATING_MODE, &[ct::OPERATING_MODE_POSITION])
+            bus.write(id, regs.operating_mode.addr, &[ct::OPERATING_MODE_POSITION])
         })
         .map(drop)
         .map_err(|e| cfg_err("Operating Mode = position", e)),
@@ -197,13 +208,13 @@ fn configure(
     let (lo, hi) = j.tick_limits();
     step(
         retry(retries, || {
-            bus.write(id, ct::MAX_POSITION_LIMIT, &hi.to_le_bytes())
+            bus.write(id, regs.max_position_limit.addr, &hi.to_le_bytes())
         })
         .map(drop)
         .map_err(|e| cfg_err("Max Position Limit", e)),
     )?;
     retry(retries, || {
-        bus.write(id, ct::MIN_POSITION_LIMIT, &lo.to_le_bytes())
+        bus.write(id, regs.min_position_limit.addr, &lo.to_le_bytes())
     })
     .map(drop)
     .map_err(|e| cfg_err("Min Position Limit", e))
@@ -246,12 +257,25 @@ impl Hardware {
                     baud: b.baud,
                 });
             }
-            configure(&mut bus, j, b.return_delay_us, retries, &mut || false)?;
+            configure(
+                &mut bus,
+                &map.registers,
+                j,
+                b.return_delay_us,
+                retries,
+                &mut || false,
+            )?;
         }
         let ids = map.ids();
         if b.fast_sync_read {
             bus.set_fast_sync_read(true);
-            if let Err(e) = retry(retries, || bus.sync_read(&ids, ct::PRESENT_POSITION, 4)) {
+            if let Err(e) = retry(retries, || {
+                bus.sync_read(
+                    &ids,
+                    map.registers.present_position.addr,
+                    len(map.registers.present_position),
+                )
+            }) {
                 tracing::warn!(
                     "Fast Sync Read unanswered ({e}); using Sync Read. XL330 needs firmware 46+ for it: update it with DYNAMIXEL Wizard"
                 );
@@ -307,13 +331,18 @@ impl Hardware {
             return Ok(());
         }
         let data = vec![vec![u8::from(on)]; ids.len()];
-        self.bus.sync_write(&ids, ct::TORQUE_ENABLE, &data)
+        self.bus
+            .sync_write(&ids, self.map.registers.torque_enable.addr, &data)
     }
 
     /// Torque on or off for one servo (one that came back).
     pub fn set_torque_of(&mut self, i: usize, on: bool) -> Result<(), BusError> {
         self.bus
-            .write(self.ids[i], ct::TORQUE_ENABLE, &[u8::from(on)])
+            .write(
+                self.ids[i],
+                self.map.registers.torque_enable.addr,
+                &[u8::from(on)],
+            )
             .map(drop)
     }
 
@@ -328,6 +357,7 @@ impl Hardware {
         let n = self.ids.len();
         let mut out = vec![None; n];
         let mut read_at = vec![None; n];
+        let pp = self.map.registers.present_position;
         let mut errors: Vec<Option<BusError>> = vec![None; n];
         let mut pending: Vec<usize> = (0..n).filter(|&i| !self.is_out(i)).collect();
         let mut tries = 0;
@@ -337,7 +367,7 @@ impl Hardware {
             }
             tries += 1;
             let ids: Vec<u8> = pending.iter().map(|&i| self.ids[i]).collect();
-            match self.bus.sync_read(&ids, ct::PRESENT_POSITION, 4) {
+            match self.bus.sync_read(&ids, pp.addr, len(pp)) {
                 Ok(r) => {
                     let now = Instant::now();
                     for (&i, (d, err)) in pending.iter().zip(r) {
@@ -362,7 +392,7 @@ impl Hardware {
                                 if abort() {
                                     return Ok(None);
                                 }
-                                match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
+                                match self.bus.read(self.ids[i], pp.addr, len(pp)) {
                                     Ok((d, err)) => {
                                         out[i] =
                                             le::i32(&d).map(|t| self.map.joints[i].ticks_to_rad(t));
@@ -422,7 +452,8 @@ impl Hardware {
         let h = &mut self.health[i];
         h.probes += 1;
         h.next_probe = Some(now + self.dropout.probe_period);
-        match self.bus.read(self.ids[i], ct::PRESENT_POSITION, 4) {
+        let pp = self.map.registers.present_position;
+        match self.bus.read(self.ids[i], pp.addr, len(pp)) {
             Ok(_) => {}
             Err(e) if e.is_disconnect() => return Err(e),
             Err(e) => {
@@ -436,6 +467,7 @@ impl Hardware {
         let j = self.map.joints[i].clone();
         match configure(
             &mut self.bus,
+            &self.map.registers,
             &j,
             self.map.bus.return_delay_us,
             self.retries,
@@ -485,7 +517,8 @@ impl Hardware {
         if ids.is_empty() {
             return Ok(());
         }
-        self.bus.sync_write(&ids, ct::GOAL_POSITION, &data)
+        self.bus
+            .sync_write(&ids, self.map.registers.goal_position.addr, &data)
     }
 
     /// Reads Hardware Error Status, Present Input Voltage and Temperature of the next servo
@@ -500,7 +533,12 @@ impl Hardware {
         };
         self.next_poll = i + 1;
         let id = self.ids[i];
-        match self.bus.read(id, ct::HARDWARE_ERROR_STATUS, 1) {
+        let r = self.map.registers;
+        match self.bus.read(
+            id,
+            r.hardware_error_status.addr,
+            len(r.hardware_error_status),
+        ) {
             Ok((d, _)) => self.health[i].hardware_error = d.first().map(|&b| HardwareError(b)),
             Err(e) if e.is_disconnect() => return Err(e),
             Err(e) => self.health[i].last_error = Some(e.to_string()),
@@ -508,10 +546,19 @@ impl Hardware {
         if abort() {
             return Ok(());
         }
-        match self.bus.read(id, ct::PRESENT_INPUT_VOLTAGE, 3) {
+        // Present Input Voltage and Present Temperature in one read (adjacent on the X series).
+        let (v, t) = (r.present_input_voltage, r.present_temperature);
+        let span = (t.addr + t.size).saturating_sub(v.addr);
+        let t_at = usize::from(t.addr.saturating_sub(v.addr));
+        match self
+            .bus
+            .read(id, v.addr, u8::try_from(span).unwrap_or(u8::MAX))
+        {
             Ok((d, _)) => {
-                self.health[i].voltage = le::u16(&d).map(|v| f64::from(v) / 10.0);
-                self.health[i].temperature = d.get(2).copied();
+                // Divided by units per volt (10 for 0.1 V), as exact as the old `/ 10.0`.
+                let per_volt = 1.0 / r.volts_per_unit;
+                self.health[i].voltage = le::u16(&d).map(|x| f64::from(x) / per_volt);
+                self.health[i].temperature = d.get(t_at).copied();
             }
             Err(e) if e.is_disconnect() => return Err(e),
             Err(e) => self.health[i].last_error = Some(e.to_string()),

@@ -6,8 +6,9 @@ use std::{
 };
 
 use ratbot_servo::{
-    Model,
+    Model, Reg,
     control_table::{self as ct, BROADCAST_ID, instruction as inst, status_error as se},
+    models::Access,
 };
 
 use crate::packet::{Frame, Instruction, crc16, crc16_continue, status_packet};
@@ -48,77 +49,6 @@ pub struct Stats {
     pub requests_for: BTreeMap<u8, u64>,
 }
 
-/// Access of one control-table field.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Access {
-    R,
-    Rw,
-}
-
-/// (address, size, access) of the X-series fields the emulator implements.
-fn fields(model: Model) -> Vec<(u16, u16, Access)> {
-    use Access::*;
-    let mut f = vec![
-        (ct::MODEL_NUMBER, 2, R),
-        (2, 4, R), // Model Information
-        (ct::FIRMWARE_VERSION, 1, R),
-        (ct::ID, 1, Rw),
-        (ct::BAUD_RATE, 1, Rw),
-        (ct::RETURN_DELAY_TIME, 1, Rw),
-        (ct::DRIVE_MODE, 1, Rw),
-        (ct::OPERATING_MODE, 1, Rw),
-        (ct::SECONDARY_ID, 1, Rw),
-        (ct::PROTOCOL_TYPE, 1, Rw),
-        (ct::HOMING_OFFSET, 4, Rw),
-        (ct::MOVING_THRESHOLD, 4, Rw),
-        (ct::TEMPERATURE_LIMIT, 1, Rw),
-        (ct::MAX_VOLTAGE_LIMIT, 2, Rw),
-        (ct::MIN_VOLTAGE_LIMIT, 2, Rw),
-        (ct::PWM_LIMIT, 2, Rw),
-        (ct::VELOCITY_LIMIT, 4, Rw),
-        (ct::MAX_POSITION_LIMIT, 4, Rw),
-        (ct::MIN_POSITION_LIMIT, 4, Rw),
-        (ct::STARTUP_CONFIGURATION, 1, Rw),
-        (ct::SHUTDOWN, 1, Rw),
-        (ct::TORQUE_ENABLE, 1, Rw),
-        (ct::LED, 1, Rw),
-        (ct::STATUS_RETURN_LEVEL, 1, Rw),
-        (ct::REGISTERED_INSTRUCTION, 1, R),
-        (ct::HARDWARE_ERROR_STATUS, 1, R),
-        (ct::VELOCITY_I_GAIN, 2, Rw),
-        (ct::VELOCITY_P_GAIN, 2, Rw),
-        (ct::POSITION_D_GAIN, 2, Rw),
-        (ct::POSITION_I_GAIN, 2, Rw),
-        (ct::POSITION_P_GAIN, 2, Rw),
-        (ct::FEEDFORWARD_2ND_GAIN, 2, Rw),
-        (ct::FEEDFORWARD_1ST_GAIN, 2, Rw),
-        (ct::BUS_WATCHDOG, 1, Rw),
-        (ct::GOAL_PWM, 2, Rw),
-        (ct::GOAL_VELOCITY, 4, Rw),
-        (ct::PROFILE_ACCELERATION, 4, Rw),
-        (ct::PROFILE_VELOCITY, 4, Rw),
-        (ct::GOAL_POSITION, 4, Rw),
-        (ct::REALTIME_TICK, 2, R),
-        (ct::MOVING, 1, R),
-        (ct::MOVING_STATUS, 1, R),
-        (ct::PRESENT_PWM, 2, R),
-        (ct::PRESENT_CURRENT, 2, R),
-        (ct::PRESENT_VELOCITY, 4, R),
-        (ct::PRESENT_POSITION, 4, R),
-        (ct::VELOCITY_TRAJECTORY, 4, R),
-        (ct::POSITION_TRAJECTORY, 4, R),
-        (ct::PRESENT_INPUT_VOLTAGE, 2, R),
-        (ct::PRESENT_TEMPERATURE, 1, R),
-        (ct::BACKUP_READY, 1, R),
-    ];
-    if model.has_current() {
-        f.push((ct::CURRENT_LIMIT, 2, Rw));
-        f.push((ct::PWM_SLOPE, 1, Rw));
-        f.push((ct::GOAL_CURRENT, 2, Rw));
-    }
-    f
-}
-
 /// One emulated servo.
 #[derive(Debug, Clone)]
 pub struct Servo {
@@ -131,54 +61,58 @@ pub struct Servo {
 }
 
 impl Servo {
-    /// A servo with factory settings except `id` and `baud_code`, at `position` ticks.
+    /// A servo with the factory values of its model's table except `id` and `baud_code`,
+    /// at `position` ticks.
     pub fn new(model: Model, id: u8, baud_code: u8, position: i32) -> Self {
+        let t = model.table();
         let size = model.table_size();
         let mut writable = vec![false; size];
-        for (a, n, acc) in fields(model) {
-            if acc == Access::Rw {
-                for b in a..a + n {
-                    writable[usize::from(b)] = true;
+        for r in t.registers.iter().filter(|r| r.access == Access::Rw) {
+            for b in r.addr..r.addr + r.size {
+                if let Some(w) = writable.get_mut(usize::from(b)) {
+                    *w = true;
                 }
             }
         }
-        let lim = model.factory_limits();
         let mut s = Self {
             model,
             table: vec![0; size],
             writable,
             position: f64::from(position),
         };
-        s.put(ct::MODEL_NUMBER, &model.model_number().to_le_bytes());
-        s.put(ct::FIRMWARE_VERSION, &[52]);
-        s.put(ct::ID, &[id]);
-        s.put(ct::BAUD_RATE, &[baud_code]);
-        s.put(ct::RETURN_DELAY_TIME, &[250]);
-        s.put(ct::OPERATING_MODE, &[ct::OPERATING_MODE_POSITION]);
-        s.put(ct::SECONDARY_ID, &[255]);
-        s.put(ct::PROTOCOL_TYPE, &[2]);
-        s.put(ct::MOVING_THRESHOLD, &10u32.to_le_bytes());
-        s.put(ct::TEMPERATURE_LIMIT, &[lim.temperature_limit]);
-        s.put(ct::MAX_VOLTAGE_LIMIT, &lim.max_voltage.to_le_bytes());
-        s.put(ct::MIN_VOLTAGE_LIMIT, &lim.min_voltage.to_le_bytes());
-        s.put(ct::PWM_LIMIT, &885u16.to_le_bytes());
-        s.put(ct::VELOCITY_LIMIT, &lim.velocity_limit.to_le_bytes());
-        s.put(ct::MAX_POSITION_LIMIT, &4095u32.to_le_bytes());
-        s.put(ct::MIN_POSITION_LIMIT, &0u32.to_le_bytes());
-        s.put(ct::SHUTDOWN, &[lim.shutdown]);
-        s.put(ct::STATUS_RETURN_LEVEL, &[2]);
-        if model.has_current() {
-            s.put(ct::CURRENT_LIMIT, &1750u16.to_le_bytes());
-            s.put(ct::PWM_SLOPE, &[140]);
+        for r in t.registers {
+            if let Some(v) = r.initial {
+                s.put(r.addr, &v.to_le_bytes()[..usize::from(r.size)]);
+            }
         }
-        s.put(ct::POSITION_P_GAIN, &400u16.to_le_bytes());
-        // 5.0 V for XL330 (3.7-6 V), 12.0 V for XL430 (6.5-12 V); 31 degC on a bench.
-        let volts: u16 = if model.has_current() { 50 } else { 120 };
-        s.put(ct::PRESENT_INPUT_VOLTAGE, &volts.to_le_bytes());
-        s.put(ct::PRESENT_TEMPERATURE, &[31]);
-        s.put(ct::GOAL_POSITION, &position.to_le_bytes());
+        s.set(Reg::FirmwareVersion, &[52]);
+        s.set(Reg::Id, &[id]);
+        s.set(Reg::BaudRate, &[baud_code]);
+        // The recommended supply; 31 degC on a bench.
+        s.set(
+            Reg::PresentInputVoltage,
+            &t.recommended_voltage.to_le_bytes(),
+        );
+        s.set(Reg::PresentTemperature, &[31]);
+        s.set(Reg::GoalPosition, &position.to_le_bytes());
         s.sync_present(0.0);
         s
+    }
+
+    /// Address of `r` in this model's table, if it has it.
+    fn addr(&self, r: Reg) -> Option<u16> {
+        self.model.table().field(r).map(|f| f.addr)
+    }
+    fn set(&mut self, r: Reg, bytes: &[u8]) {
+        if let Some(a) = self.addr(r) {
+            self.put(a, bytes);
+        }
+    }
+    fn u8_of(&self, r: Reg) -> u8 {
+        self.addr(r).map_or(0, |a| self.u8_at(a))
+    }
+    fn i32_of(&self, r: Reg) -> i32 {
+        self.addr(r).map_or(0, |a| self.i32_at(a))
     }
 
     fn put(&mut self, addr: u16, bytes: &[u8]) {
@@ -203,7 +137,7 @@ impl Servo {
 
     /// Servo id.
     pub fn id(&self) -> u8 {
-        self.u8_at(ct::ID)
+        self.u8_of(Reg::Id)
     }
     /// Model.
     pub fn model(&self) -> Model {
@@ -211,15 +145,15 @@ impl Servo {
     }
     /// Torque Enable.
     pub fn torque(&self) -> bool {
-        self.u8_at(ct::TORQUE_ENABLE) != 0
+        self.u8_of(Reg::TorqueEnable) != 0
     }
     /// Goal Position, ticks.
     pub fn goal(&self) -> i32 {
-        self.i32_at(ct::GOAL_POSITION)
+        self.i32_of(Reg::GoalPosition)
     }
     /// Present Position, ticks.
     pub fn present(&self) -> i32 {
-        self.i32_at(ct::PRESENT_POSITION)
+        self.i32_of(Reg::PresentPosition)
     }
     /// Any control-table byte.
     pub fn byte(&self, addr: u16) -> u8 {
@@ -232,23 +166,33 @@ impl Servo {
     }
     /// Latches hardware error bits; shutdown bits turn torque off as on a real servo.
     pub fn set_hardware_error(&mut self, bits: u8) {
-        self.put(ct::HARDWARE_ERROR_STATUS, &[bits]);
-        if bits & self.u8_at(ct::SHUTDOWN) != 0 {
-            self.put(ct::TORQUE_ENABLE, &[0]);
+        self.set(Reg::HardwareErrorStatus, &[bits]);
+        if bits & self.u8_of(Reg::Shutdown) != 0 {
+            self.set(Reg::TorqueEnable, &[0]);
         }
     }
     /// Sets Return Delay Time (9) in its 2 us unit.
     pub fn set_return_delay_raw(&mut self, v: u8) {
-        self.put(ct::RETURN_DELAY_TIME, &[v]);
+        self.set(Reg::ReturnDelayTime, &[v]);
     }
     /// Sets Present Temperature (degC) and Present Input Voltage (0.1 V).
     pub fn set_sensors(&mut self, temperature: u8, voltage_decivolts: u16) {
-        self.put(ct::PRESENT_TEMPERATURE, &[temperature]);
-        self.put(ct::PRESENT_INPUT_VOLTAGE, &voltage_decivolts.to_le_bytes());
+        self.set(Reg::PresentTemperature, &[temperature]);
+        self.set(Reg::PresentInputVoltage, &voltage_decivolts.to_le_bytes());
+    }
+
+    /// Return Delay Time, in its unit (2 us on the X series).
+    fn return_delay(&self) -> Duration {
+        let scale = self
+            .model
+            .table()
+            .get(Reg::ReturnDelayTime)
+            .map_or(0.0, |r| r.scale);
+        Duration::from_micros((f64::from(self.u8_of(Reg::ReturnDelayTime)) * scale).round() as u64)
     }
 
     fn error_byte(&self, code: u8) -> u8 {
-        if self.u8_at(ct::HARDWARE_ERROR_STATUS) != 0 {
+        if self.u8_of(Reg::HardwareErrorStatus) != 0 {
             code | se::ALERT
         } else {
             code
@@ -270,12 +214,13 @@ impl Servo {
 
     fn sync_present(&mut self, ticks_per_s: f64) {
         let p = self.position.round() as i32;
-        self.put(ct::PRESENT_POSITION, &p.to_le_bytes());
-        // 0.229 rev/min per unit.
-        let v = (ticks_per_s / f64::from(ct::TICKS_PER_REV) * 60.0 / 0.229).round() as i32;
-        self.put(ct::PRESENT_VELOCITY, &v.to_le_bytes());
-        let moving = (self.goal() - p).abs() > self.i32_at(ct::MOVING_THRESHOLD) && self.torque();
-        self.put(ct::MOVING, &[u8::from(moving)]);
+        self.set(Reg::PresentPosition, &p.to_le_bytes());
+        let t = self.model.table();
+        let rpm_per_unit = t.get(Reg::PresentVelocity).map_or(1.0, |r| r.scale);
+        let v = (ticks_per_s / f64::from(t.ticks_per_rev) * 60.0 / rpm_per_unit).round() as i32;
+        self.set(Reg::PresentVelocity, &v.to_le_bytes());
+        let moving = (self.goal() - p).abs() > self.i32_of(Reg::MovingThreshold) && self.torque();
+        self.set(Reg::Moving, &[u8::from(moving)]);
     }
 
     /// Read: Ok(data) or an error number.
@@ -298,11 +243,14 @@ impl Servo {
         if !self.writable[a..end].iter().all(|&w| w) {
             return Err(se::ACCESS);
         }
-        if a < usize::from(ct::RAM_START) && self.torque() {
+        if a < usize::from(self.model.table().ram_start) && self.torque() {
             return Err(se::ACCESS);
         }
-        let goal_at = usize::from(ct::GOAL_POSITION);
-        if a <= goal_at && end >= goal_at + 4 && self.u8_at(ct::OPERATING_MODE) == 3 {
+        let goal_at = self.addr(Reg::GoalPosition).map_or(usize::MAX, usize::from);
+        if a <= goal_at
+            && end >= goal_at.saturating_add(4)
+            && self.u8_of(Reg::OperatingMode) == ct::OPERATING_MODE_POSITION
+        {
             let g = i32::from_le_bytes([
                 data[goal_at - a],
                 data[goal_at - a + 1],
@@ -310,22 +258,22 @@ impl Servo {
                 data[goal_at - a + 3],
             ]);
             let (lo, hi) = (
-                self.i32_at(ct::MIN_POSITION_LIMIT),
-                self.i32_at(ct::MAX_POSITION_LIMIT),
+                self.i32_of(Reg::MinPositionLimit),
+                self.i32_of(Reg::MaxPositionLimit),
             );
             if g < lo || g > hi {
                 return Err(se::DATA_LIMIT);
             }
         }
-        let torque_at = usize::from(ct::TORQUE_ENABLE);
-        let hw = self.u8_at(ct::HARDWARE_ERROR_STATUS);
+        let torque_at = self.addr(Reg::TorqueEnable).map_or(usize::MAX, usize::from);
+        let hw = self.u8_of(Reg::HardwareErrorStatus);
         self.table[a..end].copy_from_slice(data);
         if (a..end).contains(&torque_at) {
             if data[torque_at - a] > 1 {
                 self.table[torque_at] = 1;
             }
             // A latched shutdown error keeps torque off until reboot.
-            if hw & self.u8_at(ct::SHUTDOWN) != 0 {
+            if hw & self.u8_of(Reg::Shutdown) != 0 {
                 self.table[torque_at] = 0;
             }
         }
@@ -339,15 +287,15 @@ impl Servo {
 
     fn reboot(&mut self) {
         // RAM goes back to defaults; the horn stays where it is.
-        self.put(ct::TORQUE_ENABLE, &[0]);
-        self.put(ct::HARDWARE_ERROR_STATUS, &[0]);
+        self.set(Reg::TorqueEnable, &[0]);
+        self.set(Reg::HardwareErrorStatus, &[0]);
         let p = self.position.round() as i32;
-        self.put(ct::GOAL_POSITION, &p.to_le_bytes());
+        self.set(Reg::GoalPosition, &p.to_le_bytes());
     }
 
     fn answers(&self, instruction: u8) -> bool {
         // Status Return Level: 0 = ping only, 1 = ping and reads, 2 = everything.
-        match self.u8_at(ct::STATUS_RETURN_LEVEL) {
+        match self.u8_of(Reg::StatusReturnLevel) {
             0 => instruction == inst::PING,
             1 => matches!(
                 instruction,
@@ -438,12 +386,9 @@ impl Chain {
         {
             *last ^= 0x5A;
         }
-        let rdt = self
-            .servo(id)
-            .map(|s| s.u8_at(ct::RETURN_DELAY_TIME))
-            .unwrap_or(0);
+        let rdt = self.servo(id).map_or(Duration::ZERO, Servo::return_delay);
         Some(Reply {
-            delay: Duration::from_micros(2 * u64::from(rdt)) + self.faults.delay,
+            delay: rdt + self.faults.delay,
             bytes,
         })
     }
@@ -678,7 +623,7 @@ impl Chain {
 
 fn ping_params(s: &Servo) -> Vec<u8> {
     let mut v = s.model.model_number().to_le_bytes().to_vec();
-    v.push(s.u8_at(ct::FIRMWARE_VERSION));
+    v.push(s.u8_of(Reg::FirmwareVersion));
     v
 }
 
@@ -719,7 +664,7 @@ mod tests {
 
     #[test]
     fn eeprom_is_locked_while_torque_is_on() {
-        let mut c = Chain::new(Model::Xl430W250, &[1], 57_600);
+        let mut c = Chain::new(Model::Xl330M077, &[1], 57_600);
         let w = |a: u16, d: &[u8]| {
             let mut p = a.to_le_bytes().to_vec();
             p.extend_from_slice(d);

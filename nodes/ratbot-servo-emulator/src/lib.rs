@@ -1,4 +1,4 @@
-//! A chain of emulated DYNAMIXEL Protocol 2.0 servos (XL330/XL430 control tables) on a
+//! A chain of emulated DYNAMIXEL Protocol 2.0 servos (each model's control table from `ratbot_servo::models`) on a
 //! pseudo-terminal, with fault injection: for the servo bridge's tests and for benches
 //! without servos.
 

@@ -21,8 +21,7 @@ struct Cli {
     /// Servo ids, e.g. `1-9` or `1,2,5-7`.
     #[arg(long, default_value = "1-9")]
     ids: String,
-    /// Model: xl330 (= xl330-m288), xl330-m077, xl430-w250.
-    #[arg(long, default_value = "xl330")]
+    #[arg(long, default_value = "xl330", help = format!("Model, as spelled in a servo map: {} (xl330 = xl330-m288)", Model::known()))]
     model: String,
     /// Baud Rate the servos report (the pty itself has no bit rate).
     #[arg(long, default_value_t = 1_000_000)]
@@ -59,10 +58,7 @@ fn main() -> anyhow::Result<()> {
         .init();
     let cli = Cli::parse();
     let Some(model) = Model::parse(&cli.model) else {
-        bail!(
-            "unknown model {:?} (xl330, xl330-m077, xl430-w250)",
-            cli.model
-        );
+        bail!("unknown model {:?} (known: {})", cli.model, Model::known());
     };
     let ids = parse_ids(&cli.ids).map_err(anyhow::Error::msg)?;
     if cli.return_delay_us > 508 {

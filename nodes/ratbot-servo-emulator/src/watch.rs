@@ -4,15 +4,13 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use ratbot_servo::control_table::TICKS_PER_REV;
-
 use crate::chain::Chain;
 
 /// A returning servo's goal, looked at again and again.
 #[derive(Debug, Clone)]
 pub struct ReturnWatch {
     ids: Vec<u8>,
-    ticks_per_ms: f64,
+    rad_per_ms: f64,
     first: BTreeMap<u8, i32>,
     last: BTreeMap<u8, (i32, Instant)>,
     max_excess: f64,
@@ -23,7 +21,7 @@ impl ReturnWatch {
     pub fn new(ids: &[u8], max_rad_per_s: f64) -> Self {
         Self {
             ids: ids.to_vec(),
-            ticks_per_ms: max_rad_per_s * f64::from(TICKS_PER_REV) / std::f64::consts::TAU / 1e3,
+            rad_per_ms: max_rad_per_s / 1e3,
             first: BTreeMap::new(),
             last: BTreeMap::new(),
             max_excess: 0.0,
@@ -44,8 +42,10 @@ impl ReturnWatch {
             }
             self.first.entry(id).or_insert(s.goal());
             if let Some((g, at)) = self.last.get(&id) {
+                // Pulses per radian of this servo's model.
+                let per_rad = f64::from(s.model().table().ticks_per_rev) / std::f64::consts::TAU;
                 let allowed =
-                    self.ticks_per_ms * now.duration_since(*at).as_secs_f64() * 1e3 + 30.0;
+                    self.rad_per_ms * per_rad * now.duration_since(*at).as_secs_f64() * 1e3 + 30.0;
                 self.max_excess = self
                     .max_excess
                     .max(f64::from((s.goal() - g).abs()) - allowed);

@@ -20,7 +20,10 @@ use std::{collections::HashSet, f64::consts::TAU, path::Path};
 
 use serde::Deserialize;
 
-use crate::control_table::{MAX_ID, MAX_TICK, Model, TICKS_PER_REV, baud_code};
+use crate::{
+    control_table::{MAX_ID, baud_code},
+    models::{BridgeRegisters, Model},
+};
 
 /// Errors loading or validating a servo map.
 #[derive(Debug, thiserror::Error)]
@@ -99,18 +102,20 @@ pub struct JointServo {
     pub max_rad: f64,
 }
 
-const RAD_PER_TICK: f64 = TAU / TICKS_PER_REV as f64;
-
 impl JointServo {
+    /// Radians per encoder pulse of this joint's model.
+    fn rad_per_tick(&self) -> f64 {
+        TAU / f64::from(self.model.table().ticks_per_rev)
+    }
     /// Ticks for an angle (rounded, not clamped).
     pub fn rad_to_ticks(&self, rad: f64) -> i32 {
-        let t = f64::from(self.zero_ticks) + f64::from(self.direction) * rad / RAD_PER_TICK;
+        let t = f64::from(self.zero_ticks) + f64::from(self.direction) * rad / self.rad_per_tick();
         // Saturating cast: a NaN never gets here (callers clamp first) and maps to 0.
         t.round() as i32
     }
     /// Angle for a tick reading.
     pub fn ticks_to_rad(&self, ticks: i32) -> f64 {
-        f64::from(ticks - self.zero_ticks) * RAD_PER_TICK * f64::from(self.direction)
+        f64::from(ticks - self.zero_ticks) * self.rad_per_tick() * f64::from(self.direction)
     }
     /// Clamps an angle to the joint limits; NaN becomes `None`.
     pub fn clamp(&self, rad: f64) -> Option<f64> {
@@ -135,6 +140,9 @@ pub struct ServoMap {
     pub bus: BusConfig,
     /// Joints in file order (the order of every sync packet).
     pub joints: Vec<JointServo>,
+    /// Where the bridge's registers are: the same in every joint's model (one Sync Read or
+    /// Sync Write addresses them all).
+    pub registers: BridgeRegisters,
 }
 
 #[derive(Deserialize)]
@@ -213,6 +221,7 @@ impl ServoMap {
         let mut names = HashSet::new();
         let mut ids = HashSet::new();
         let mut joints = Vec::with_capacity(raw.joints.len());
+        let mut registers: Option<(&str, BridgeRegisters)> = None;
         for j in raw.joints {
             let n = &j.name;
             if n.is_empty() {
@@ -230,8 +239,9 @@ impl ServoMap {
             }
             let Some(model) = Model::parse(&j.model) else {
                 return bad(format!(
-                    "joint {n}: unknown model {:?} (known: xl330-m288, xl330-m077, xl430-w250)",
-                    j.model
+                    "joint {n}: unknown model {:?} (known: {})",
+                    j.model,
+                    Model::known()
                 ));
             };
             if j.baud_unsupported(model, raw.bus.baud) {
@@ -241,11 +251,12 @@ impl ServoMap {
                     raw.bus.baud
                 ));
             }
+            let (min_tick, max_tick) = model.position_range();
             let zero_ticks = match i32::try_from(j.zero_ticks) {
-                Ok(z) if (0..=MAX_TICK).contains(&z) => z,
+                Ok(z) if (min_tick..=max_tick).contains(&z) => z,
                 _ => {
                     return bad(format!(
-                        "joint {n}: zero_ticks {} is not 0..=4095",
+                        "joint {n}: zero_ticks {} is not {min_tick}..={max_tick}",
                         j.zero_ticks
                     ));
                 }
@@ -271,17 +282,37 @@ impl ServoMap {
                 max_rad: j.max_rad,
             };
             let (lo, hi) = js.tick_limits();
-            if lo < 0 || hi > MAX_TICK {
+            if lo < min_tick || hi > max_tick {
                 return bad(format!(
-                    "joint {n}: limits {} .. {} rad are ticks {lo} .. {hi}, outside the 0..=4095 of position mode; move zero_ticks or narrow the limits",
+                    "joint {n}: limits {} .. {} rad are ticks {lo} .. {hi}, outside the {min_tick}..={max_tick} of position mode; move zero_ticks or narrow the limits",
                     j.min_rad, j.max_rad
                 ));
             }
+            let regs = match BridgeRegisters::of(model.table()) {
+                Ok(r) => r,
+                Err(r) => {
+                    return bad(format!(
+                        "joint {n}: the {} table has no {r:?}, which the bridge needs",
+                        model.name()
+                    ));
+                }
+            };
+            if let Some((first, _)) = registers.as_ref().filter(|(_, r)| *r != regs) {
+                return bad(format!(
+                    "joint {n}: {} keeps the bridge's registers elsewhere than {first}; one bus needs one layout",
+                    model.name()
+                ));
+            }
+            registers.get_or_insert((model.name(), regs));
             joints.push(js);
         }
+        let Some((_, registers)) = registers else {
+            return bad("no [[joint]] entries".into());
+        };
         Ok(Self {
             bus: raw.bus,
             joints,
+            registers,
         })
     }
 
