@@ -156,6 +156,68 @@ fn wrong_model_is_a_fatal_error_naming_it() {
     b.stop();
 }
 
+/// The XL430-W250, added as one table: brought up, driven and read back through its own
+/// table's addresses, with its factory gains and supply in the emulated image.
+#[test]
+fn an_xl430_chain_is_brought_up_and_driven() {
+    let l = link("xl430");
+    let emu = emulator(&l, Model::Xl430W250, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
+    emu.with(|c| {
+        let s = c.servo(1).unwrap();
+        // Position P/D Gain 640/4000 (e-Manual XL430-W250), not the XL330's 400/0.
+        assert_eq!(
+            (s.byte(84), s.byte(85), s.byte(80), s.byte(81)),
+            (128, 2, 160, 15)
+        );
+    });
+    let b = Bridge::start(map(&l, "xl430-w250"), cfg());
+    b.wait_for(10, |o| {
+        matches!(o, Output::JointStates { .. }).then_some(())
+    });
+    assert!(until(2, || emu.with(|c| c.servos.iter().all(|s| s.torque()))));
+    emu.with(|c| {
+        let s = c.servo(9).unwrap();
+        assert_eq!(s.byte(9), 0, "return delay set to 0");
+        assert_eq!(s.byte(11), 3, "position mode");
+        // Max/Min Position Limit written from the joint limits (+-1 rad around 2048).
+        let lim =
+            |a: u16| i32::from_le_bytes([s.byte(a), s.byte(a + 1), s.byte(a + 2), s.byte(a + 3)]);
+        assert_eq!((lim(52), lim(48)), (2048 - 652, 2048 + 652));
+    });
+    let t_end = Instant::now() + Duration::from_millis(800);
+    while Instant::now() < t_end {
+        b.command(&["lf_hip", "spine"], &[0.5, -0.25]);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let want = |rad: f64| 2048 + (rad * 4096.0 / std::f64::consts::TAU).round() as i32;
+    emu.with(|c| {
+        assert_eq!(c.servo(1).unwrap().goal(), want(0.5));
+        assert_eq!(c.servo(9).unwrap().goal(), want(-0.25));
+    });
+    while b.rx.try_recv().is_ok() {}
+    let pos = b.wait_for(2, |o| match o {
+        Output::JointStates { names, positions } if names.len() == 9 => Some(positions.clone()),
+        _ => None,
+    });
+    assert!((pos[0] - 0.5).abs() < 0.02, "{pos:?}");
+    assert!((pos[8] + 0.25).abs() < 0.02, "{pos:?}");
+    // Health read at the XL430's addresses: 11.1 V supply, model named.
+    let st = b.wait_for(5, |o| match o {
+        Output::Diagnostics(v) => v
+            .iter()
+            .find(|s| s.thing == "joint lf_hip" && value(s, "input_voltage_v").is_some())
+            .cloned(),
+        _ => None,
+    });
+    assert_eq!(value(&st, "input_voltage_v"), Some("11.1"), "{st:?}");
+    assert_eq!(value(&st, "model"), Some("xl430-w250"), "{st:?}");
+    b.stop();
+    assert!(
+        until(2, || emu.with(|c| c.servos.iter().all(|s| !s.torque()))),
+        "torque off on exit"
+    );
+}
+
 #[test]
 fn goals_reach_the_servos_and_positions_come_back() {
     let l = link("goals");

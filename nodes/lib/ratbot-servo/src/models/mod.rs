@@ -6,6 +6,7 @@
 
 mod xl330_m077;
 mod xl330_m288;
+mod xl430_w250;
 
 /// One named register of the X series (Protocol 2.0). A model's table says where it is, if
 /// the model has it.
@@ -231,6 +232,8 @@ registry! {
     Xl330M288 => xl330_m288::TABLE,
     /// XL330-M077-T.
     Xl330M077 => xl330_m077::TABLE,
+    /// XL430-W250-T.
+    Xl430W250 => xl430_w250::TABLE,
 }
 
 impl Model {
