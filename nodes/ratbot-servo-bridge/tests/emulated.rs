@@ -143,14 +143,14 @@ fn missing_servo_is_a_fatal_error_naming_it() {
 #[test]
 fn wrong_model_is_a_fatal_error_naming_it() {
     let l = link("model");
-    let _emu = emulator(&l, Model::Xl330M077, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
+    let _emu = emulator(&l, Model::Xl430W250, &[1, 2, 3, 4, 5, 6, 7, 8, 9]);
     let b = Bridge::start(map(&l, "xl330"), cfg());
     let e = b.wait_for(10, |o| match o {
         Output::Fatal(e) => Some(e.clone()),
         _ => None,
     });
     assert!(
-        e.contains("joint lf_hip (id 1) is model number 1190, expected xl330-m288"),
+        e.contains("joint lf_hip (id 1) is model number 1060, expected xl330-m288"),
         "{e}"
     );
     b.stop();

@@ -664,7 +664,7 @@ mod tests {
 
     #[test]
     fn eeprom_is_locked_while_torque_is_on() {
-        let mut c = Chain::new(Model::Xl330M077, &[1], 57_600);
+        let mut c = Chain::new(Model::Xl430W250, &[1], 57_600);
         let w = |a: u16, d: &[u8]| {
             let mut p = a.to_le_bytes().to_vec();
             p.extend_from_slice(d);

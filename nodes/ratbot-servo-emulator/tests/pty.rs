@@ -112,7 +112,7 @@ fn faults_are_errors_naming_the_servo() {
 #[test]
 fn stopping_the_emulator_is_an_unplug() {
     let l = link("unplug");
-    let emu = Emulator::start(&l, Chain::new(Model::Xl330M077, &[5], 1_000_000)).unwrap();
+    let emu = Emulator::start(&l, Chain::new(Model::Xl430W250, &[5], 1_000_000)).unwrap();
     let mut bus = open(&l);
     bus.ping(5).unwrap();
     assert!(bus.alive());
@@ -123,7 +123,7 @@ fn stopping_the_emulator_is_an_unplug() {
         "{e}"
     );
     assert!(!bus.alive());
-    let emu = Emulator::start(&l, Chain::new(Model::Xl330M077, &[5], 1_000_000)).unwrap();
+    let emu = Emulator::start(&l, Chain::new(Model::Xl430W250, &[5], 1_000_000)).unwrap();
     let mut bus = open(&l);
     bus.ping(5).unwrap();
     drop(emu);
