@@ -360,6 +360,26 @@ impl BridgeRegisters {
 mod tests {
     use super::*;
 
+    /// A table without a register the bridge drives is named as such, not half used.
+    #[test]
+    fn a_table_lacking_a_bridge_register_says_which() {
+        let rows: Vec<Register> = xl330_m288::TABLE
+            .registers
+            .iter()
+            .copied()
+            .filter(|r| r.reg != Reg::GoalPosition)
+            .collect();
+        let t = ModelTable {
+            registers: rows.leak(),
+            ..xl330_m288::TABLE
+        };
+        assert_eq!(BridgeRegisters::of(&t), Err(Reg::GoalPosition));
+        let full = BridgeRegisters::of(&xl330_m288::TABLE).unwrap();
+        assert_eq!(full.goal_position, Field { addr: 116, size: 4 });
+        assert_eq!(full.present_position, Field { addr: 132, size: 4 });
+        assert_eq!(full.volts_per_unit, 0.1);
+    }
+
     /// What every table must hold for the bridge and the emulator to drive the model.
     #[test]
     fn every_table_is_complete_and_consistent() {
