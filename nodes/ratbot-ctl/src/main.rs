@@ -1,6 +1,9 @@
-//! `ratbot-ctl`: send a gait command or print a topic, for people without ROS 2.
+//! `ratbot-ctl`: send a gait command, print a topic or a live status line, for people
+//! without ROS 2.
 
-use std::time::Duration;
+mod status;
+
+use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
@@ -62,6 +65,24 @@ enum Command {
         #[arg(long)]
         count: Option<u64>,
     },
+    /// Print one status line every few seconds: stride frequency (/gait/state), controller
+    /// (/spine/state), roll and pitch (/imu/data), messages recorded and any node whose
+    /// /diagnostics status is WARN, ERROR or STALE or that has gone silent.
+    Status {
+        /// Seconds between lines.
+        #[arg(long, default_value_t = 5.0, value_name = "SECONDS")]
+        every: f64,
+        /// A topic or node not heard from for this long is reported silent, s.
+        #[arg(long, default_value_t = 3.0, value_name = "SECONDS")]
+        silent_after: f64,
+        /// Nodes that should be there (comma-separated ROS names, e.g.
+        /// ratbot_gait,ratbot_spine): one never heard from is reported.
+        #[arg(long, value_delimiter = ',', value_name = "NODES")]
+        expect: Vec<String>,
+        /// Stop after this many lines.
+        #[arg(long)]
+        count: Option<u64>,
+    },
 }
 
 #[tokio::main(flavor = "current_thread")]
@@ -87,6 +108,12 @@ async fn main() -> Result<()> {
             send_gait(&mut node, cmd, wait, subscribers, repeat, repeat_for).await
         }
         Command::Echo { topic, count } => echo(&mut node, &topic, count).await,
+        Command::Status {
+            every,
+            silent_after,
+            expect,
+            count,
+        } => status_lines(&mut node, every, silent_after, expect, count).await,
     };
     node.close().await;
     result
@@ -195,6 +222,53 @@ async fn echo_as<M: RosMessage + serde::Serialize + 'static>(
             (msg, _) = sub.recv() => {
                 println!("{}", serde_json::to_string(&msg)?);
                 n += 1;
+            }
+        }
+    }
+    Ok(())
+}
+
+async fn status_lines(
+    node: &mut RatNode,
+    every: f64,
+    silent_after: f64,
+    expect: Vec<String>,
+    count: Option<u64>,
+) -> Result<()> {
+    if !(every.is_finite() && every > 0.0) {
+        bail!("--every must be a positive number of seconds");
+    }
+    if !(silent_after.is_finite() && silent_after > 0.0) {
+        bail!("--silent-after must be a positive number of seconds");
+    }
+    let judge = status::Judge {
+        silent_after,
+        expect,
+        own_name: node.base_name().to_string(),
+    };
+    let gait = node.subscription::<GaitState>("/gait/state", qos::reliable())?;
+    let spine = node.subscription::<SpineState>("/spine/state", qos::reliable())?;
+    // Best effort matches both best-effort and reliable IMU writers.
+    let imu = node.subscription::<Imu>("/imu/data", qos::sensor_data())?;
+    let diag = node.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
+    let shutdown = Shutdown::on_signals()?;
+    let start = Instant::now();
+    let t = || start.elapsed().as_secs_f64();
+    let mut latest = status::Latest::default();
+    let mut tick = tokio::time::interval(Duration::from_secs_f64(every));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    tick.tick().await; // the first tick is now: say something after one period
+    let mut printed = 0u64;
+    while count.is_none_or(|c| printed < c) {
+        tokio::select! {
+            _ = shutdown.wait() => break,
+            (m, _) = gait.recv() => latest.gait(t(), m.stride_frequency),
+            (m, _) = spine.recv() => latest.spine(t(), m.controller),
+            (m, _) = imu.recv() => latest.imu(t(), &m.orientation),
+            (m, _) = diag.recv() => latest.diagnostics(t(), &m),
+            _ = tick.tick() => {
+                println!("{}", latest.line(t(), &judge));
+                printed += 1;
             }
         }
     }
