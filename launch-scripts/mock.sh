@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# mock.sh: the simulated robot bring-up. Starts ratbot-gait + ratbot-spine + ratbot-mock
-# and ratbot-record (every topic to LOG_DIR/mock.mcap), one log per node, and stops them all on
-# Ctrl-C / SIGTERM, after --duration, or as soon as any one of them dies (saying which).
+# mock.sh: the simulated robot bring-up. Builds every binary once (launch-scripts/build.sh),
+# starts ratbot-gait + ratbot-spine + ratbot-mock and ratbot-record (every topic to
+# LOG_DIR/mock.mcap), one log per node, and stops them all on Ctrl-C / SIGTERM, after
+# --duration, or as soon as any one of them dies (saying which). While it runs,
+# `ratbot-ctl status` prints one line every 5 s: stride frequency, controller, roll and
+# pitch, messages recorded, and any node WARN/ERROR/STALE on /diagnostics or silent.
 #
 # usage: launch-scripts/mock.sh [options]
 #   --stride-frequency HZ   gait stride frequency at start (default 1.3)
@@ -11,6 +14,7 @@
 #   --log-dir DIR           per-node logs DIR/<node>.log (default: log/mock-<date>-<time>)
 #   --bin-dir DIR           take the binaries from DIR, build nothing
 #   --debug                 build and run the debug binaries (default: release)
+#   --status-every SECONDS  seconds between status lines (default 5; 0: no status line)
 #   --host-network          run on the host's network instead of a private namespace
 #   --no-record             do not start ratbot-record
 #   --command-lease SECONDS gait stands when no /gait/command came for this long (opt-in)
@@ -44,6 +48,7 @@ mock_args=""
 record=1
 sim=reduced
 command_lease=""
+status_every=5
 orig_args=("$@")
 
 die_usage() { echo "mock.sh: $1" >&2; echo "see the header of $0 for usage" >&2; exit 2; }
@@ -62,11 +67,12 @@ while [ "$#" -gt 0 ]; do
     --host-network) host_network=1; shift ;;
     --no-record) record=0; shift ;;
     --command-lease) need "$@"; command_lease=$2; shift 2 ;;
+    --status-every) need "$@"; status_every=$2; shift 2 ;;
     --sim) need "$@"; sim=$2; shift 2 ;;
     --gait-args) need "$@"; gait_args=$2; shift 2 ;;
     --spine-args) need "$@"; spine_args=$2; shift 2 ;;
     --mock-args) need "$@"; mock_args=$2; shift 2 ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,31p' "$0"; exit 0 ;;
     *) die_usage "unknown option $1" ;;
   esac
 done
@@ -74,6 +80,7 @@ case "$sim" in reduced|mujoco) ;; *) die_usage "--sim wants reduced or mujoco, g
 if [ -n "$duration" ] && ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
   die_usage "--duration wants seconds, got $duration"
 fi
+[[ "$status_every" =~ ^[0-9]+([.][0-9]+)?$ ]] || die_usage "--status-every wants seconds, got $status_every"
 
 # Into the private namespace first (netns-run sets NETNS_RUN_INSIDE=1 there). It has no
 # network, so the crates the build needs are downloaded before.
@@ -98,18 +105,20 @@ fi
 if [ -z "$bin_dir" ]; then
   target=${CARGO_TARGET_DIR:-$root/target}
   bin_dir=$target/$profile
-  pkgs=()
-  for n in "${nodes[@]}"; do pkgs+=(-p "$n"); done
-  flag=""
-  [ "$profile" = release ] && flag=--release
-  echo "mock.sh: building ${nodes[*]} ($profile) once" >&2
-  features=()
-  [ "$sim" = mujoco ] && features=(--features ratbot-mock/mujoco)
-  (cd "$root" && cargo build $flag "${pkgs[@]}" "${features[@]}")
+  # The same build as the README's (launch-scripts/build.sh): after it, nothing compiles.
+  build_args=()
+  [ "$profile" = debug ] && build_args+=(--debug)
+  [ "$sim" = mujoco ] && build_args+=(--mujoco)
+  echo "mock.sh: launch-scripts/build.sh ${build_args[*]}" >&2
+  "$here/build.sh" "${build_args[@]}"
 fi
 for n in "${nodes[@]}"; do
   [ -x "$bin_dir/$n" ] || { echo "mock.sh: $bin_dir/$n not found or not executable" >&2; exit 2; }
 done
+if [ "$status_every" != 0 ] && ! [ -x "$bin_dir/ratbot-ctl" ]; then
+  echo "mock.sh: $bin_dir/ratbot-ctl not built; no status line" >&2
+  status_every=0
+fi
 
 [ -n "$log_dir" ] || log_dir=$root/log/mock-$(date +%Y%m%d-%H%M%S)
 mkdir -p "$log_dir"
@@ -162,6 +171,18 @@ sim_args=()
 start ratbot-mock --seed "$seed" "${sim_args[@]}" $mock_args
 if [ "${#nodes[@]}" -gt 3 ]; then start ratbot-record --output "$log_dir/mock.mcap" --all; fi
 
+# The status line: its output on our stdout, its log apart. It is not a node of the graph:
+# when it ends, the graph runs on.
+status_pid=""
+if [ "$status_every" != 0 ]; then
+  expect=ratbot_gait,ratbot_spine,ratbot_mock
+  [ "${#nodes[@]}" -gt 3 ] && expect+=,ratbot_record
+  "$bin_dir/ratbot-ctl" --name ratbot_status status --every "$status_every" --expect "$expect" \
+    2>"$log_dir/ratbot-status.log" &
+  status_pid=$!
+  echo "mock.sh: status line every $status_every s (ratbot-ctl status, pid $status_pid)" >&2
+fi
+
 timer=""
 if [ -n "$duration" ]; then
   sleep "$duration" &
@@ -183,6 +204,11 @@ while :; do
     echo "mock.sh: --duration $duration s reached; stopping all nodes" >&2
     break
   fi
+  if [ -n "$status_pid" ] && [ "$finished" = "$status_pid" ]; then
+    echo "mock.sh: the status line (ratbot-ctl status) exited with status $rc; the nodes run on (log: $log_dir/ratbot-status.log)" >&2
+    status_pid=""
+    continue
+  fi
   if [ -n "$finished" ] && [ -n "${node_of[$finished]:-}" ]; then
     name=${node_of[$finished]}
     echo "mock.sh: $name (pid $finished) exited with status $rc; stopping the others (log: $log_dir/$name.log)" >&2
@@ -194,6 +220,7 @@ while :; do
   [ -z "$finished" ] && [ "$interrupted" = 0 ] && continue
 done
 [ -n "$timer" ] && kill "$timer" 2>/dev/null || true
+[ -n "$status_pid" ] && kill -TERM "$status_pid" 2>/dev/null || true
 stop_all
 echo "mock.sh: stopped; logs in $log_dir" >&2
 exit "$status"

@@ -3,11 +3,17 @@
 # ratbot-servo-bridge + ratbot-record (every topic to LOG_DIR/robot.mcap) (+ ratbot-imu when
 # configured, + ratbot-viz when built: the robot for viewers on /robot_description and /tf), one log per node, and stops them all on Ctrl-C / SIGTERM or as soon as any one dies (saying which).
 # The servo bridge is stopped LAST, so torque goes off only after the controllers are gone.
+# While it runs, `ratbot-ctl status` (when built) prints one line every 5 s: stride
+# frequency, controller, roll and pitch, messages recorded, and any node WARN/ERROR/STALE
+# on /diagnostics or silent.
 #
 # usage: launch-scripts/robot.sh --servo-map FILE [options]
 #   --servo-map FILE      servo map for ratbot-servo-bridge (required)
 #   --imu-config FILE     config for ratbot-imu (skipped when absent or no binary)
 #   --bin-dir DIR         binaries (default: target/release, or ~/.local/bin if installed)
+#   --build               first build them with launch-scripts/build.sh (the README's and
+#                         mock.sh's build; into target/release, which is then used)
+#   --status-every SECONDS  seconds between status lines (default 5; 0: no status line)
 #   --log-dir DIR         per-node logs (default: log/robot-<date>-<time>)
 #   --gait-args "ARGS" / --spine-args "ARGS" / --bridge-args "ARGS" / --imu-args "ARGS"
 #   --no-record           do not start ratbot-record
@@ -27,7 +33,9 @@ gait_args="" spine_args="" bridge_args="" imu_args=""
 rt_priority=0
 record=1
 command_lease=""
-usage() { sed -n '2,20p' "$0" >&2; exit 2; }
+build=0
+status_every=5
+usage() { sed -n '2,26p' "$0" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --servo-map) servo_map=$2; shift 2 ;;
@@ -41,12 +49,20 @@ while [ $# -gt 0 ]; do
     --rt-priority) rt_priority=$2; shift 2 ;;
     --no-record) record=0; shift ;;
     --command-lease) command_lease=$2; shift 2 ;;
+    --build) build=1; shift ;;
+    --status-every) status_every=$2; shift 2 ;;
     -h|--help) usage ;;
     *) echo "robot.sh: unknown option $1" >&2; usage ;;
   esac
 done
 [ -n "$servo_map" ] || { echo "robot.sh: --servo-map is required" >&2; usage; }
 [ -r "$servo_map" ] || { echo "robot.sh: cannot read servo map $servo_map" >&2; exit 2; }
+[[ "$status_every" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "robot.sh: --status-every wants seconds, got $status_every" >&2; exit 2; }
+if [ "$build" = 1 ]; then
+  [ -z "$bin_dir" ] || { echo "robot.sh: --build and --bin-dir exclude each other" >&2; exit 2; }
+  "$here/build.sh"
+  bin_dir=${CARGO_TARGET_DIR:-$root/target}/release
+fi
 if [ -z "$bin_dir" ]; then
   if [ -x "$root/target/release/ratbot-servo-bridge" ]; then bin_dir="$root/target/release"
   else bin_dir="$HOME/.local/bin"; fi
@@ -74,7 +90,7 @@ stop_all() {
 trap 'stop_all; exit 0' INT TERM
 
 for b in ratbot-servo-bridge ratbot-gait ratbot-spine; do
-  [ -x "$bin_dir/$b" ] || { echo "robot.sh: $bin_dir/$b missing (cargo build --release, or --bin-dir)" >&2; exit 2; }
+  [ -x "$bin_dir/$b" ] || { echo "robot.sh: $bin_dir/$b missing (launch-scripts/build.sh, or --build, or --bin-dir)" >&2; exit 2; }
 done
 # The control path gets the real-time priority; the recorder does not.
 export RATBOT_RT_PRIORITY=$rt_priority
@@ -106,6 +122,22 @@ start ratbot-gait $gait_args
 # shellcheck disable=SC2086
 start ratbot-spine $spine_args
 
+# The status line: its output on our stdout, its log apart. Not a node of the graph: when
+# it ends, the robot runs on.
+status_pid=""
+if [ "$status_every" != 0 ] && [ -x "$bin_dir/ratbot-ctl" ]; then
+  expect=servo_bridge,ratbot_gait,ratbot_spine
+  for n in "${names[@]}"; do
+    case "$n" in ratbot-record) expect+=,ratbot_record ;; ratbot-imu) expect+=,imu ;; esac
+  done
+  RATBOT_RT_PRIORITY=0 "$bin_dir/ratbot-ctl" --name ratbot_status status --every "$status_every" \
+    --expect "$expect" 2>"$log_dir/ratbot-status.log" &
+  status_pid=$!
+  echo "robot.sh: status line every $status_every s (ratbot-ctl status, pid $status_pid)"
+fi
+stop_status() { [ -z "$status_pid" ] || kill -TERM "$status_pid" 2>/dev/null || true; }
+trap 'stop_status; stop_all; exit 0' INT TERM
+
 while :; do
   for i in "${!pids[@]}"; do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
@@ -113,7 +145,7 @@ while :; do
       echo "robot.sh: ${names[$i]} exited ($rc); stopping the rest. Last log lines:" >&2
       tail -n 20 "$log_dir/${names[$i]}.log" >&2 || true
       unset 'pids[i]'
-      stop_all; exit 1
+      stop_status; stop_all; exit 1
     fi
   done
   sleep 0.5
