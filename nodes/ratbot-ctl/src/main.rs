@@ -3,6 +3,7 @@
 
 mod status;
 
+use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
@@ -267,7 +268,11 @@ async fn status_lines(
             (m, _) = imu.recv() => latest.imu(t(), &m.orientation),
             (m, _) = diag.recv() => latest.diagnostics(t(), &m),
             _ = tick.tick() => {
-                println!("{}", latest.line(t(), &judge));
+                // A closed stdout (`| head`) ends the tool instead of panicking.
+                let line = latest.line(t(), &judge);
+                if writeln!(std::io::stdout(), "{line}").is_err() {
+                    break;
+                }
                 printed += 1;
             }
         }
