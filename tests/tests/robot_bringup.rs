@@ -79,6 +79,7 @@ async fn robot_sh_runs_the_graph_on_the_bus_records_it_and_stops_with_torque_off
     let emu = Emulator::start(&link, Chain::new(Model::Xl330M288, &ids, 1_000_000))
         .expect("servo emulator");
     let log_dir = dir.join("log");
+    let stdout_path = dir.join("robot.sh.out");
     let mut robot = Bringup(
         Command::new("bash")
             .arg(repo().join("launch-scripts/robot.sh"))
@@ -92,9 +93,10 @@ async fn robot_sh_runs_the_graph_on_the_bus_records_it_and_stops_with_torque_off
             .arg(format!("--port {}", link.display()))
             // robot.sh splits these into the node's arguments.
             .args(["--spine-args", "--controller balance-spine"])
+            .args(["--status-every", "1"])
             .env("ROS_DOMAIN_ID", DOMAIN.to_string())
             .stdin(Stdio::null())
-            .stdout(Stdio::null())
+            .stdout(std::fs::File::create(&stdout_path).expect("stdout file"))
             .spawn()
             .expect("start robot.sh"),
     );
@@ -158,6 +160,28 @@ async fn robot_sh_runs_the_graph_on_the_bus_records_it_and_stops_with_torque_off
         hi - lo > 100,
         "spine servo goal spanned only {lo}..{hi} ticks in 1.5 s"
     );
+
+    // robot.sh's status line (ratbot-ctl status) says the commanded stride frequency and
+    // controller are in effect, and the recorder's count.
+    let until = Instant::now() + WAIT;
+    loop {
+        let out = std::fs::read_to_string(&stdout_path).unwrap_or_default();
+        if let Some(l) = out.lines().find(|l| {
+            l.starts_with("stride 1.50 Hz | balance-spine | ")
+                && l.split(" | recorded ")
+                    .nth(1)
+                    .is_some_and(|r| r.starts_with(|c: char| c.is_ascii_digit()))
+        }) {
+            println!("robot.sh status line: {l}");
+            break;
+        }
+        assert!(
+            Instant::now() < until,
+            "no status line with 1.50 Hz, balance-spine and a count on robot.sh's stdout:\n{out}\nlogs:\n{}",
+            logs(&log_dir)
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
 
     // SIGTERM, as systemd stops the unit: clean exit, torque off on every servo.
     let code = robot.terminate();
