@@ -6,8 +6,8 @@
 #
 # usage: launch-scripts/build.sh [--debug] [--mujoco]
 #   --debug    the dev profile, target/debug (default: --release, target/release)
-#   --mujoco   with the MuJoCo twin (needs launch-scripts/fetch-mujoco.sh first); the same
-#              features launch-scripts/test.sh builds with
+#   --mujoco   with the MuJoCo twin (needs launch-scripts/fetch-mujoco.sh first): the
+#              features in launch-scripts/mujoco-features, which test.sh tests with
 # It runs: cargo build --locked --workspace --bins [--release] [--features "..."]
 set -eu
 cd "$(dirname "$0")/.."
@@ -17,7 +17,7 @@ for a in "$@"; do
   case "$a" in
     --debug) profile="" ;;
     --release) profile=--release ;;
-    --mujoco) features="ratbot-twin/mujoco ratbot-experiment/mujoco ratbot-mock/mujoco" ;;
+    --mujoco) features=$(cat launch-scripts/mujoco-features) ;;
     -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "build.sh: unknown option $a (see the header of $0)" >&2; exit 2 ;;
   esac

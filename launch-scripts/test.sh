@@ -20,10 +20,11 @@ cargo fetch --locked
 # The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
 # wheel) and the cargo features that build the twin with it.
 launch-scripts/fetch-mujoco.sh
-export RATBOT_TWIN_FEATURES="ratbot-twin/mujoco ratbot-experiment/mujoco ratbot-mock/mujoco"
+RATBOT_TWIN_FEATURES=$(cat launch-scripts/mujoco-features)
+export RATBOT_TWIN_FEATURES
 exec launch-scripts/netns-run sh -c '
   set -eu
-  cargo build --workspace --bins --locked --features "$RATBOT_TWIN_FEATURES"
+  launch-scripts/build.sh --debug --mujoco
   cargo test --workspace --locked --no-fail-fast --features "$RATBOT_TWIN_FEATURES" "$@"
   for check in tests/interop/run.sh tests/interop/two_hosts_cyclone.sh nodes/ratbot-servo-emulator/tests/vendor_sdk/run.sh tests/interop/check_bags.sh; do
     if [ -x "$check" ]; then
