@@ -248,6 +248,9 @@ fn run_chain(o: &SuiteOpts, hz: f64, rt: Option<u8>) -> Result<ChainRun> {
         metrics.insert(format!("rss_mb_{name}_{tag}"), r);
         rss.push(r);
     }
+    // Before stopping anything: the time the stops take (seconds under load) is not loop
+    // time, and counting it skipped every tick of a 1 s run (gait_ticks = 0 in a CI run).
+    let ran = started.elapsed();
     let consumer_pid = consumer.pid();
     signal(consumer_pid, libc::SIGINT);
     let out = consumer.output().context("wait for chain consumer")?;
@@ -261,7 +264,7 @@ fn run_chain(o: &SuiteOpts, hz: f64, rt: Option<u8>) -> Result<ChainRun> {
         metrics.insert(format!("{k}_{tag}"), v);
     }
     // Loop timing: skip the ticks before the measurement window.
-    let skip_ticks = (started.elapsed().saturating_sub(o.duration).as_secs_f64() * hz) as u64;
+    let skip_ticks = (ran.saturating_sub(o.duration).as_secs_f64() * hz) as u64;
     let ticks = std::fs::read_to_string(&log).with_context(|| format!("read {}", log.display()))?;
     let _ = std::fs::remove_file(&log);
     let (jitter, late) = loop_timing(&ticks, skip_ticks);
