@@ -14,7 +14,7 @@ use std::{
 };
 
 use ratbot_node::{
-    BlockingRate, Status,
+    BlockingRate, Status, Throttle,
     ratbot_msgs::{builtin_interfaces::Time, sensor_msgs::Imu},
 };
 
@@ -213,7 +213,8 @@ fn read_loop<S: ImuSensor, F: Fn(Output)>(
     let mut rate = BlockingRate::new(cfg.rate_hz);
     let nominal_dt = 1.0 / cfg.rate_hz;
     let mut last_ok: Option<Instant> = None;
-    let mut last_warn: Option<Instant> = None;
+    // At most one line a second: a flaky bus fails at the read rate.
+    let mut read_failed = Throttle::per_second();
     while !stop.load(Ordering::Relaxed) {
         rate.tick();
         let mut ok = false;
@@ -232,10 +233,8 @@ fn read_loop<S: ImuSensor, F: Fn(Output)>(
                     break;
                 }
                 Err(e) => {
-                    // At most one line a second: a flaky bus fails at the read rate.
-                    if last_warn.is_none_or(|w| w.elapsed() >= Duration::from_secs(1)) {
-                        tracing::warn!("IMU read failed: {e}");
-                        last_warn = Some(Instant::now());
+                    if let Some(held) = read_failed.ready() {
+                        tracing::warn!(held_back = held, "IMU read failed: {e}");
                     }
                     health.attempt_failed(&e);
                 }
