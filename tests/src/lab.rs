@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::time::Duration;
 
 use crate::{NodeProcess, bin_dir};
 
@@ -118,6 +119,22 @@ impl Lab {
         self.run(&["loss", link, &format!("{percent}")]);
     }
 
+    /// Starts `ratbot-rtps-topics` on `host`'s `iface` for `seconds`: which topics cross
+    /// it. Start it before the peers on the other side (it learns topics from their
+    /// discovery); [`TopicsCrossing::wait`] for the counts.
+    pub fn topics(&self, host: &str, iface: &str, seconds: f64) -> TopicsCrossing {
+        let mut cmd = self.command(host, bin_dir().join("ratbot-rtps-topics"));
+        cmd.args(["--iface", iface, "--seconds", &seconds.to_string()]);
+        let p = NodeProcess::spawn(&format!("rtps-topics@{host}"), 0, cmd);
+        // The raw socket must be open before what it should see starts.
+        std::thread::sleep(Duration::from_millis(300));
+        TopicsCrossing {
+            p,
+            seconds,
+            host: host.to_string(),
+        }
+    }
+
     /// Starts counting RTPS packets in and out of `iface` on `host`.
     pub fn rtps_count(&self, host: &str, iface: &str) {
         self.run(&["rtps-count", host, iface]);
@@ -144,5 +161,83 @@ impl Drop for Lab {
             .arg("down")
             .stdin(Stdio::null())
             .status();
+    }
+}
+
+/// A running `ratbot-rtps-topics` ([`Lab::topics`]).
+pub struct TopicsCrossing {
+    p: NodeProcess,
+    seconds: f64,
+    host: String,
+}
+
+/// What crossed an interface: per topic and direction (`out`), the DATA/DATA_FRAG,
+/// HEARTBEAT and GAP submessages of its writers, and the writers announced per topic.
+#[derive(Debug, Default)]
+pub struct Crossed {
+    pub rows: Vec<(String, bool, u64, u64, u64)>,
+    pub announced: Vec<(String, usize)>,
+}
+
+impl Crossed {
+    /// (data, heartbeat, gap) of `topic` in one direction.
+    pub fn counts(&self, topic: &str, out: bool) -> (u64, u64, u64) {
+        self.rows
+            .iter()
+            .find(|r| r.0 == topic && r.1 == out)
+            .map(|r| (r.2, r.3, r.4))
+            .unwrap_or_default()
+    }
+
+    /// How many writers of `topic` announced themselves across the interface.
+    pub fn writers(&self, topic: &str) -> usize {
+        self.announced
+            .iter()
+            .find(|a| a.0 == topic)
+            .map_or(0, |a| a.1)
+    }
+}
+
+impl TopicsCrossing {
+    /// Waits for the count to end; panics with the log if it failed.
+    pub fn wait(mut self) -> Crossed {
+        let status = self
+            .p
+            .wait_exit(Duration::from_secs_f64(self.seconds + 30.0))
+            .unwrap_or_else(|| panic!("ratbot-rtps-topics@{} did not end", self.host));
+        let out = self.p.stdout_text();
+        assert!(
+            status.success(),
+            "ratbot-rtps-topics@{}: {}",
+            self.host,
+            self.p.log_text()
+        );
+        let mut c = Crossed::default();
+        for line in out.lines() {
+            if let Some(rest) = line.strip_prefix("announced:") {
+                for w in rest.split_whitespace() {
+                    let (t, n) = w.rsplit_once('*').unwrap_or((w, "1"));
+                    c.announced.push((t.to_string(), n.parse().unwrap_or(1)));
+                }
+                continue;
+            }
+            let f: Vec<&str> = line.split_whitespace().collect();
+            let num = |k: &str| {
+                f.iter()
+                    .find_map(|w| w.strip_prefix(k))
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0)
+            };
+            if f.len() == 5 {
+                c.rows.push((
+                    f[0].to_string(),
+                    f[1] == "out",
+                    num("data="),
+                    num("heartbeat="),
+                    num("gap="),
+                ));
+            }
+        }
+        c
     }
 }

@@ -13,6 +13,7 @@ pub use ratbot_node::testing::{
 use ratbot_node::{DdsConfig, NodeBuilder, RatNode, testing::require_netns};
 
 pub mod lab;
+pub mod rtps_topics;
 
 /// A test's own node on `domain`.
 pub fn client(name: &str, domain: u16) -> RatNode {

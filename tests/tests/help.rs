@@ -18,6 +18,7 @@ const BINARIES: &[&str] = &[
     "ratbot-model",
     "ratbot-play",
     "ratbot-record",
+    "ratbot-rtps-topics",
     "ratbot-servo-bench",
     "ratbot-servo-bridge",
     "ratbot-servo-emulator",

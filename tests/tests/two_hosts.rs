@@ -640,3 +640,84 @@ fn dds_interfaces_keeps_rtps_off_the_other_interface() {
     peer.interrupt();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `/joint_commands` (gait and spine to the mock, 400 samples/s) and `/joint_states` stay
+/// on the robot: with the laptop recording what it records in a run, no DATA, HEARTBEAT
+/// or GAP of their writers crosses the robot's `lab0` either way, counted per topic from
+/// the datagrams (`ratbot-rtps-topics`). Until `--dds-interfaces` kept loopback, both
+/// crossed as multicast (7,862 `/joint_commands` DATA in 20 s). Then the control: a laptop
+/// that asks for `/joint_commands` gets them across, and the count sees it. (With DDS
+/// Security the laptop's enclaves may not ask: `two_hosts_secured.rs`.)
+#[test]
+fn joint_commands_stay_on_the_robot() {
+    const DOMAIN: u16 = domains::TWO_HOSTS_JOINT_COMMANDS;
+    let Some(lab) = Lab::up("jc", false) else {
+        return;
+    };
+    let dir = temp("jc");
+    let bag = dir.join("laptop.mcap");
+    let crossing = lab.topics("robot", "lab0", 15.0);
+    let mut robot = robot_graph(&lab, DOMAIN, &["--stride-frequency", "1.3"]);
+    let mut rec = lab.start(
+        "laptop",
+        "ratbot-record",
+        DOMAIN,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            bag.to_str().unwrap(),
+            "/gait/state",
+            "/spine/state",
+            "/imu/data",
+        ],
+    );
+    let a = crossing.wait();
+    for n in &mut robot {
+        n.assert_running();
+    }
+    assert_eq!(stop_recorder(&mut rec), Some(0), "{}", rec.log_text());
+    eprintln!("robot lab0, 15 s, laptop recording: {a:?}");
+    // The count knew both writers, so their submessages cannot hide under `unknown`.
+    assert_eq!(
+        a.writers("/joint_commands"),
+        2,
+        "the gait's and the spine's /joint_commands writers were not announced across: {a:?}"
+    );
+    assert!(
+        a.counts("/gait/state", true).0 > 500,
+        "control: the recorded /gait/state did not cross: {a:?}"
+    );
+    for topic in ["/joint_commands", "/joint_states"] {
+        for out in [true, false] {
+            assert_eq!(
+                a.counts(topic, out),
+                (0, 0, 0),
+                "{topic} crossed the lab link ({})",
+                if out { "out" } else { "in" }
+            );
+        }
+    }
+
+    // The control: a laptop that asks gets them, and the count shows it.
+    let crossing = lab.topics("robot", "lab0", 8.0);
+    let out = lab
+        .command("laptop", ratbot_system_tests::bin_dir().join("ratbot-ctl"))
+        .args(["--dds-interfaces", "lab0", "echo", "/joint_commands"])
+        .args(["--count", "20"])
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .output()
+        .expect("run ratbot-ctl echo");
+    let b = crossing.wait();
+    eprintln!("robot lab0, 8 s, laptop echoing /joint_commands: {b:?}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        b.counts("/joint_commands", true).0 >= 20,
+        "control: the echoed /joint_commands were not counted: {b:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -78,7 +78,7 @@ impl DdsConfig {
         rustdds::set_max_fragmented_sample_size(max_fragmented_sample_bytes());
         let mut builder = DomainParticipantBuilder::new(check_domain_id(self.domain_id)?);
         if let Some(addrs) = &self.only_addresses {
-            builder = builder.with_only_networks(addrs.iter().copied());
+            builder = builder.with_only_networks(with_loopback(addrs));
         }
         let participant = match &self.enclave {
             None => builder.build().map_err(ros2_client::CreateError::from)?,
@@ -91,6 +91,20 @@ impl DdsConfig {
         };
         Ok(Context::from_domain_participant(participant)?)
     }
+}
+
+/// The pinned addresses plus 127.0.0.1. Without loopback, readers on this host advertise
+/// only the pinned interface, so a writer reaches them by multicast out of it: every
+/// robot-internal sample (`/joint_commands` at 400/s) crossed the lab link with
+/// `--dds-interfaces lab0`. With it, rustdds reaches a same-host reader over loopback;
+/// loopback never leaves the host, and peers elsewhere never use its locator.
+fn with_loopback(addrs: &[IpAddr]) -> Vec<IpAddr> {
+    let lo = IpAddr::V4(std::net::Ipv4Addr::LOCALHOST);
+    let mut all = addrs.to_vec();
+    if !all.contains(&lo) {
+        all.push(lo);
+    }
+    all
 }
 
 fn check_domain_id(id: u16) -> Result<u16> {
@@ -161,6 +175,14 @@ pub fn resolve_interfaces(list: &str) -> Result<Vec<IpAddr>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pinned_interfaces_keep_loopback() {
+        let lab: IpAddr = "198.18.0.1".parse().expect("address");
+        let lo = IpAddr::V4(std::net::Ipv4Addr::LOCALHOST);
+        assert_eq!(with_loopback(&[lab]), [lab, lo]);
+        assert_eq!(with_loopback(&[lo, lab]), [lo, lab]);
+    }
 
     #[test]
     fn domain_ids() {

@@ -96,13 +96,15 @@ domains! {
     TWO_HOSTS_LOSS_5 = 215, 1;
     TWO_HOSTS_LOSS_20 = 216, 1;
     TWO_HOSTS_DDS_INTERFACES = 217, 1;
-    // nodes/lib/ratbot-node/tests/security.rs (feature `security`)
+    TWO_HOSTS_JOINT_COMMANDS = 218, 1;
+    // nodes/lib/ratbot-node/tests/security.rs
     SECURITY_PUBSUB = 220, 1;
     SECURITY_LOCAL_DENY = 221, 1;
     // tests/tests/two_hosts_secured.rs (its refusal tests without the lab: SECURITY_REFUSAL)
     TWO_HOSTS_SECURED_COMMAND = 222, 1;
     TWO_HOSTS_SECURED_INTRUDER = 223, 1;
     SECURITY_REFUSAL = 224, 1;
+    TWO_HOSTS_SECURED_RECORD_ALL = 226, 1;
     // ratbot-bench --secured (bench-latency.sh --secured)
     BENCH_SECURED = 225, 1;
     // tests/tests/bringup_status.rs
