@@ -15,19 +15,26 @@
 # unauthenticated participants, checks every participant's permissions, and encrypts
 # discovery, liveliness and the data of every topic (SROS2's default governance). Each
 # enclave gets a certificate with subject CN=<enclave path> and a permissions document
-# for that subject; what it may publish depends on its role:
+# for that subject; what it may publish and subscribe to depends on its role:
 #
-#   operator    the laptop (drives and records): anything but rt/joint_commands
+#   operator    the laptop (drives and records): publishes anything but
+#               rt/joint_commands; subscribes to anything but rt/joint_commands, so the
+#               robot's servo commands never cross the lab link
 #   controller  gait and spine: anything but rt/gait/command and rt/estop
-#   observer    every other robot node, or a laptop that may only watch: anything but
-#               rt/gait/command, rt/estop and rt/joint_commands
+#   observer    every other robot node (the mock, the servo bridge, the IMU): publishes
+#               anything but rt/gait/command, rt/estop and rt/joint_commands
+#   viewer      a laptop that may only watch: publishes nothing of the three, and
+#               subscribes to anything but rt/joint_commands
 #
-# Every role may subscribe to every topic. Default enclaves: /ratbot/gait and
-# /ratbot/spine (controller), /ratbot/mock, /ratbot/servo_bridge and /ratbot/imu
-# (observer), /ratbot/ctl and /ratbot/record (operator).
+# A role may subscribe to every topic it is not denied. Default enclaves, named after the
+# nodes (a node's enclave is its fully qualified name unless --enclave says otherwise):
+# /ratbot_gait and /ratbot_spine (controller), /ratbot_mock, /ratbot_servo_bridge and
+# /ratbot_imu and /ratbot_robot_record (observer: the recorder of robot.sh and mock.sh),
+# /ratbot_ctl and /ratbot_record (operator), /ratbot_viz and /ratbot_status (viewer: the
+# bring-ups' status line).
 #
 # usage: launch-scripts/make-keystore.sh [options] KEYSTORE
-#   --enclave PATH[:ROLE]  make this enclave (repeatable; ROLE defaults to observer); with
+#   --enclave PATH[:ROLE]  make this enclave (repeatable; ROLE defaults to viewer); with
 #                          any --enclave, only the named ones are made
 #   --domains MIN-MAX|ID   domain ids the governance and permissions cover (default 0-232)
 #   --days N               validity of the certificates and permissions (default 3650)
@@ -38,7 +45,7 @@
 # Exit status: 0; 1 when openssl fails; 2 on usage.
 set -eu
 
-usage() { sed -n '2,39p' "$0" >&2; exit 2; }
+usage() { sed -n '2,/^# Exit status/p' "$0" >&2; exit 2; }
 die() { echo "make-keystore.sh: $*" >&2; exit 1; }
 die_usage() { echo "make-keystore.sh: $*" >&2; echo "see the header of $0 for usage" >&2; exit 2; }
 
@@ -70,15 +77,16 @@ for d in "$dmin" "$dmax"; do
 done
 [ "$dmin" -le "$dmax" ] || die_usage "--domains: $dmin is above $dmax"
 if [ -z "$enclaves" ]; then
-  enclaves="/ratbot/gait:controller /ratbot/spine:controller /ratbot/mock:observer
-    /ratbot/servo_bridge:observer /ratbot/imu:observer /ratbot/ctl:operator /ratbot/record:operator"
+  enclaves="/ratbot_gait:controller /ratbot_spine:controller /ratbot_mock:observer
+    /ratbot_servo_bridge:observer /ratbot_imu:observer /ratbot_robot_record:observer
+    /ratbot_ctl:operator /ratbot_record:operator /ratbot_viz:viewer /ratbot_status:viewer"
 fi
 # Validate every enclave before writing anything: a ROS 2 namespace-like absolute path.
 for e in $enclaves; do
   path=${e%%:*}
-  role=observer
+  role=viewer
   case "$e" in *:*) role=${e#*:} ;; esac
-  case "$role" in operator|controller|observer) ;; *) die_usage "enclave $path: unknown role $role (operator, controller, observer)" ;; esac
+  case "$role" in operator|controller|observer|viewer) ;; *) die_usage "enclave $path: unknown role $role (operator, controller, observer, viewer)" ;; esac
   case "$path" in
     /) die_usage "enclave path / is the keystore's enclaves directory itself" ;;
     /*) ;;
@@ -182,18 +190,31 @@ EOF
   chmod 0644 "$ks/enclaves/governance.xml" "$ks/enclaves/governance.p7s"
 fi
 
-# The topics a role may not publish (DDS topic names: ROS 2 topic /x is rt/x).
-denied_topics() {
+# The topics a role may not publish, and may not subscribe to (DDS topic names: ROS 2
+# topic /x is rt/x).
+denied_publish() {
   case "$1" in
     operator) echo "rt/joint_commands" ;;
     controller) echo "rt/gait/command rt/estop" ;;
-    observer) echo "rt/gait/command rt/estop rt/joint_commands" ;;
+    observer|viewer) echo "rt/gait/command rt/estop rt/joint_commands" ;;
   esac
+}
+denied_subscribe() {
+  case "$1" in
+    operator|viewer) echo "rt/joint_commands" ;;
+  esac
+}
+# <publish> or <subscribe> (ACTION) of TOPICS, for a deny rule; nothing without topics.
+deny_block() {
+  [ -n "$2" ] || return 0
+  printf '\n                <%s>\n                    <topics>' "$1"
+  for t in $2; do printf '\n                        <topic>%s</topic>' "$t"; done
+  printf '\n                    </topics>\n                </%s>' "$1"
 }
 
 for e in $enclaves; do
   path=${e%%:*}
-  role=observer
+  role=viewer
   case "$e" in *:*) role=${e#*:} ;; esac
   dir="$ks/enclaves${path}"
   mkdir -p "$dir"
@@ -212,9 +233,7 @@ for e in $enclaves; do
     -extfile "$tmp/openssl.cnf" -extensions leaf_ext -out "$dir/cert.pem"
   chmod 0644 "$dir/cert.pem"
 
-  deny=""
-  for t in $(denied_topics "$role"); do deny="$deny
-                        <topic>$t</topic>"; done
+  deny="$(deny_block publish "$(denied_publish "$role")")$(deny_block subscribe "$(denied_subscribe "$role")")"
   # Rules apply in order: the deny rule first, then everything else is allowed.
   cat > "$dir/permissions.xml" <<EOF
 <?xml version="1.0" encoding="UTF-8"?>
@@ -230,11 +249,7 @@ for e in $enclaves; do
             <deny_rule>
                 <domains>
                     $domain_xml
-                </domains>
-                <publish>
-                    <topics>$deny
-                    </topics>
-                </publish>
+                </domains>$deny
             </deny_rule>
             <allow_rule>
                 <domains>

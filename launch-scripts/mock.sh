@@ -21,6 +21,8 @@
 #   --sim reduced|mujoco    the mock's body (default reduced); mujoco fetches MuJoCo's library
 #                           (launch-scripts/fetch-mujoco.sh) and builds the mock with it
 #   --gait-args "ARGS" / --spine-args "ARGS" / --mock-args "ARGS"   extra flags per node
+#   --keystore DIR          DDS Security: every node loads its enclave of DIR (made by
+#                           launch-scripts/make-keystore.sh; README, "robot and laptop")
 #
 # Network: by default everything runs inside launch-scripts/netns-run, a private network
 # namespace with loopback only, so DDS discovery never leaves this machine and other
@@ -49,6 +51,7 @@ record=1
 sim=reduced
 command_lease=""
 status_every=5
+keystore=""
 orig_args=("$@")
 
 die_usage() { echo "mock.sh: $1" >&2; echo "see the header of $0 for usage" >&2; exit 2; }
@@ -72,7 +75,8 @@ while [ "$#" -gt 0 ]; do
     --gait-args) need "$@"; gait_args=$2; shift 2 ;;
     --spine-args) need "$@"; spine_args=$2; shift 2 ;;
     --mock-args) need "$@"; mock_args=$2; shift 2 ;;
-    -h|--help) sed -n '2,31p' "$0"; exit 0 ;;
+    --keystore) need "$@"; keystore=$2; shift 2 ;;
+    -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
     *) die_usage "unknown option $1" ;;
   esac
 done
@@ -81,6 +85,13 @@ if [ -n "$duration" ] && ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
   die_usage "--duration wants seconds, got $duration"
 fi
 [[ "$status_every" =~ ^[0-9]+([.][0-9]+)?$ ]] || die_usage "--status-every wants seconds, got $status_every"
+if [ -n "$keystore" ]; then
+  [ -d "$keystore/enclaves" ] || die_usage "--keystore $keystore has no enclaves/ (make one with launch-scripts/make-keystore.sh)"
+  # SROS2's environment: each node loads enclaves/<its name>, or refuses to start.
+  export ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce
+  ROS_SECURITY_KEYSTORE=$(cd "$keystore" && pwd)
+  export ROS_SECURITY_KEYSTORE
+fi
 
 # Into the private namespace first (netns-run sets NETNS_RUN_INSIDE=1 there). It has no
 # network, so the crates the build needs are downloaded before.

@@ -21,6 +21,8 @@
 #                         keep it alive from the laptop: README, "robot and laptop")
 #   --rt-priority N       run bridge, IMU, gait and spine under SCHED_FIFO priority N (1..98;
 #                         default 0 = normal scheduling; needs root, CAP_SYS_NICE or rtprio)
+#   --keystore DIR        DDS Security: every node loads its enclave of DIR (made by
+#                         launch-scripts/make-keystore.sh; README, "robot and laptop")
 #
 # Network: the host's (the robot is a ROS 2 graph on the lab network); set ROS_DOMAIN_ID.
 # Exit status: 0 after Ctrl-C/SIGTERM; 1 when a node died on its own; 2 on usage.
@@ -35,7 +37,8 @@ record=1
 command_lease=""
 build=0
 status_every=5
-usage() { sed -n '2,26p' "$0" >&2; exit 2; }
+keystore=""
+usage() { sed -n '2,28p' "$0" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --servo-map) servo_map=$2; shift 2 ;;
@@ -51,6 +54,7 @@ while [ $# -gt 0 ]; do
     --command-lease) command_lease=$2; shift 2 ;;
     --build) build=1; shift ;;
     --status-every) status_every=$2; shift 2 ;;
+    --keystore) keystore=$2; shift 2 ;;
     -h|--help) usage ;;
     *) echo "robot.sh: unknown option $1" >&2; usage ;;
   esac
@@ -58,6 +62,13 @@ done
 [ -n "$servo_map" ] || { echo "robot.sh: --servo-map is required" >&2; usage; }
 [ -r "$servo_map" ] || { echo "robot.sh: cannot read servo map $servo_map" >&2; exit 2; }
 [[ "$status_every" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "robot.sh: --status-every wants seconds, got $status_every" >&2; exit 2; }
+if [ -n "$keystore" ]; then
+  [ -d "$keystore/enclaves" ] || { echo "robot.sh: --keystore $keystore has no enclaves/ (make one with launch-scripts/make-keystore.sh)" >&2; exit 2; }
+  # SROS2's environment: each node loads enclaves/<its name>, or refuses to start.
+  export ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce
+  ROS_SECURITY_KEYSTORE=$(cd "$keystore" && pwd)
+  export ROS_SECURITY_KEYSTORE
+fi
 if [ "$build" = 1 ]; then
   [ -z "$bin_dir" ] || { echo "robot.sh: --build and --bin-dir exclude each other" >&2; exit 2; }
   "$here/build.sh"

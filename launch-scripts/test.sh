@@ -26,7 +26,7 @@ exec launch-scripts/netns-run sh -c '
   set -eu
   launch-scripts/build.sh --debug --mujoco
   cargo test --workspace --locked --no-fail-fast --features "$RATBOT_TWIN_FEATURES" "$@"
-  for check in tests/interop/run.sh tests/interop/two_hosts_cyclone.sh nodes/ratbot-servo-emulator/tests/vendor_sdk/run.sh tests/interop/check_bags.sh; do
+  for check in tests/interop/run.sh tests/interop/two_hosts_cyclone.sh tests/interop/two_hosts_cyclone_intruder.sh nodes/ratbot-servo-emulator/tests/vendor_sdk/run.sh tests/interop/check_bags.sh; do
     if [ -x "$check" ]; then
       echo "== $check"
       "$check"

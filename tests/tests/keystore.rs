@@ -1,6 +1,6 @@
 //! `launch-scripts/make-keystore.sh`: the keystore it makes has the SROS2 layout, its
 //! certificates verify against the identity CA and its signed documents against the
-//! permissions CA, each role is denied the topics it must not publish, and adding an
+//! permissions CA, each role is denied the topics it must not publish or read, and adding an
 //! enclave later keeps the CA. No DDS participant: runs anywhere openssl does.
 
 use std::path::{Path, PathBuf};
@@ -86,8 +86,9 @@ const FILES: [&str; 6] = [
     "permissions.p7s",
 ];
 
-/// The topics inside the `<deny_rule>` of an enclave's permissions.xml.
-fn denied(ks: &Path, enclave: &str) -> Vec<String> {
+/// The topics of `action` (`publish`, `subscribe`) inside the `<deny_rule>` of an
+/// enclave's permissions.xml.
+fn denied_to(ks: &Path, enclave: &str, action: &str) -> Vec<String> {
     let xml = std::fs::read_to_string(ks.join("enclaves").join(enclave).join("permissions.xml"))
         .expect("permissions.xml");
     let deny = xml
@@ -95,11 +96,21 @@ fn denied(ks: &Path, enclave: &str) -> Vec<String> {
         .nth(1)
         .and_then(|s| s.split("</deny_rule>").next())
         .unwrap_or("");
-    deny.split("<topic>")
+    let block = deny
+        .split(&format!("<{action}>"))
+        .nth(1)
+        .and_then(|s| s.split(&format!("</{action}>")).next())
+        .unwrap_or("");
+    block
+        .split("<topic>")
         .skip(1)
         .filter_map(|s| s.split("</topic>").next())
         .map(str::to_string)
         .collect()
+}
+
+fn denied(ks: &Path, enclave: &str) -> Vec<String> {
+    denied_to(ks, enclave, "publish")
 }
 
 #[test]
@@ -132,14 +143,16 @@ fn default_keystore_verifies_and_denies_commands_by_role() {
     assert!(gov.contains("<allow_unauthenticated_participants>false<"));
     assert!(gov.contains("<data_protection_kind>ENCRYPT<"));
 
+    // Named after the nodes: a node's default enclave is its fully qualified name.
     let enclaves = [
-        "ratbot/gait",
-        "ratbot/spine",
-        "ratbot/mock",
-        "ratbot/servo_bridge",
-        "ratbot/imu",
-        "ratbot/ctl",
-        "ratbot/record",
+        "ratbot_gait",
+        "ratbot_spine",
+        "ratbot_mock",
+        "ratbot_servo_bridge",
+        "ratbot_imu",
+        "ratbot_ctl",
+        "ratbot_record",
+        "ratbot_viz",
     ];
     for e in enclaves {
         let dir = ks.join("enclaves").join(e);
@@ -173,22 +186,28 @@ fn default_keystore_verifies_and_denies_commands_by_role() {
         assert_eq!(mode & 0o077, 0, "{e}/key.pem is readable by others");
     }
     let cmd = ["rt/gait/command", "rt/estop"];
-    for e in ["ratbot/ctl", "ratbot/record"] {
-        assert_eq!(denied(&ks, e), ["rt/joint_commands"], "{e}");
+    let all = ["rt/gait/command", "rt/estop", "rt/joint_commands"];
+    let servo = ["rt/joint_commands"];
+    let none: [&str; 0] = [];
+    // The laptop's enclaves neither send nor receive the servo commands.
+    for e in ["ratbot_ctl", "ratbot_record"] {
+        assert_eq!(denied(&ks, e), servo, "{e}");
+        assert_eq!(denied_to(&ks, e, "subscribe"), servo, "{e}");
     }
-    for e in ["ratbot/gait", "ratbot/spine"] {
+    assert_eq!(denied(&ks, "ratbot_viz"), all);
+    assert_eq!(denied_to(&ks, "ratbot_viz", "subscribe"), servo);
+    for e in ["ratbot_gait", "ratbot_spine"] {
         assert_eq!(denied(&ks, e), cmd, "{e}");
+        assert_eq!(denied_to(&ks, e, "subscribe"), none, "{e}");
     }
-    for e in ["ratbot/mock", "ratbot/servo_bridge", "ratbot/imu"] {
-        assert_eq!(
-            denied(&ks, e),
-            ["rt/gait/command", "rt/estop", "rt/joint_commands"],
-            "{e}"
-        );
+    // The mock and the bridge read /joint_commands.
+    for e in ["ratbot_mock", "ratbot_servo_bridge", "ratbot_imu"] {
+        assert_eq!(denied(&ks, e), all, "{e}");
+        assert_eq!(denied_to(&ks, e, "subscribe"), none, "{e}");
     }
 
     // A changed document no longer verifies: the checks above can fail.
-    let p7s = ks.join("enclaves/ratbot/mock/permissions.p7s");
+    let p7s = ks.join("enclaves/ratbot_mock/permissions.p7s");
     let text = std::fs::read_to_string(&p7s).expect("p7s");
     let forged = ks.join("forged.p7s");
     std::fs::write(
@@ -242,10 +261,14 @@ fn an_enclave_added_later_keeps_the_ca() {
         &ks.join("enclaves/ratbot/ctl/cert.pem"),
         &dir.join("identity_ca.cert.pem")
     ));
-    // The default role is the one without commands.
+    // The default role is the one without commands (the viewer).
     assert_eq!(
         denied(&ks, "lab/viewer"),
         ["rt/gait/command", "rt/estop", "rt/joint_commands"]
+    );
+    assert_eq!(
+        denied_to(&ks, "lab/viewer", "subscribe"),
+        ["rt/joint_commands"]
     );
     let xml = std::fs::read_to_string(dir.join("permissions.xml")).expect("xml");
     assert!(xml.contains("<id>7</id>"), "{xml}");

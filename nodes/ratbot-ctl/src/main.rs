@@ -120,6 +120,9 @@ async fn main() -> Result<()> {
     result
 }
 
+/// How long `gait` waits for its subscribers to acknowledge the command before it exits.
+const ACK_WAIT: Duration = Duration::from_secs(10);
+
 async fn send_gait(
     node: &mut RatNode,
     cmd: GaitCommand,
@@ -137,13 +140,13 @@ async fn send_gait(
     if repeat_for.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
         bail!("--for must be a number of seconds");
     }
-    let publisher = node.publisher::<GaitCommand>("/gait/command", qos::reliable())?;
+    let publisher = node.acked_publisher::<GaitCommand>("/gait/command", qos::reliable())?;
     // A reliable, volatile command reaches only the readers matched when it is written.
     let found = publisher
-        .wait_for_subscribers(node.ros_node(), subscribers, Duration::from_secs_f64(wait))
+        .wait_for_matched(subscribers, Duration::from_secs_f64(wait))
         .await;
     if !found {
-        let seen = publisher.discovered_subscribers(node.ros_node());
+        let seen = publisher.matched();
         tracing::warn!(
             "{seen} of {subscribers} subscribers of /gait/command discovered within {wait} s; publishing anyway"
         );
@@ -178,8 +181,15 @@ async fn send_gait(
         }
         tracing::info!("published the command {sent} times");
     }
-    // Reliable delivery needs the writer alive for the ACK round trips.
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    // The writer stays until every matched reader acknowledged the command: a sample
+    // lost on the link, or written before a secured reader's keys arrived, is repaired
+    // only while it lives (a fixed 0.5 s lost single commands with DDS Security).
+    if publisher.matched() > 0 && !publisher.wait_acknowledged(ACK_WAIT).await {
+        tracing::warn!(
+            "not every subscriber of /gait/command acknowledged the command within {} s",
+            ACK_WAIT.as_secs()
+        );
+    }
     println!("{}", serde_json::to_string(&cmd)?);
     Ok(())
 }

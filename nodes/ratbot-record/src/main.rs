@@ -165,8 +165,8 @@ async fn main() -> Result<()> {
                             tasks.push(task);
                         }
                         Err(why) => {
-                            tracing::warn!(%topic, dds_type = %seen.dds_type, "not recorded: {why}");
-                            skipped.insert(topic, why.to_string());
+                            tracing::warn!(%topic, dds_type = %seen.dds_type, "not recorded: {why:#}");
+                            skipped.insert(topic, format!("{why:#}"));
                         }
                     }
                 }

@@ -28,12 +28,6 @@ pub fn subscribe(
         bail!("`{}` is not a ROS 2 message type", seen.dds_type);
     };
     let request = request_for(&seen.offers);
-    let ch = writer.add_topic(TopicSpec {
-        topic: topic.to_string(),
-        type_name: ros_type.clone(),
-        qos: seen.offers.clone(),
-    })?;
-    debug_assert_eq!(ch, index);
     let qos = reader_qos(request, depth);
     let dds_topic = dp
         .create_topic(
@@ -46,6 +40,15 @@ pub fn subscribe(
     let reader = subscriber
         .create_simple_datareader_no_key::<RawSample, RawAdapter>(&dds_topic, Some(qos))
         .context("DDS reader")?;
+    // The channel only once the reader exists: a refused reader (DDS Security's
+    // permissions) must leave no channel without messages, nor shift the channel ids
+    // against the per-topic counts.
+    let ch = writer.add_topic(TopicSpec {
+        topic: topic.to_string(),
+        type_name: ros_type.clone(),
+        qos: seen.offers.clone(),
+    })?;
+    debug_assert_eq!(ch, index);
     let task = tokio::spawn(async move {
         use futures::StreamExt;
         let stream = reader.as_async_stream();

@@ -43,7 +43,7 @@ pub use error::{NodeError, Result};
 pub use names::{NodeArgs, parse_cli};
 pub use node::{NodeBuilder, RatNode};
 pub use params::{ParamChange, ParamDecl, ParamMirror, Params};
-pub use pubsub::{TypedPublisher, TypedSubscription};
+pub use pubsub::{AckedPublisher, TypedPublisher, TypedSubscription};
 pub use rate::{BlockingRate, Every, Rate, Tick, TickLog};
 pub use rosout::init_logging;
 pub use shutdown::Shutdown;

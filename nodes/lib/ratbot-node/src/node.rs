@@ -14,7 +14,9 @@ use crate::{
     error::{NodeError, Result},
     names::{NodeArgs, remap_topic, topic_name},
     params::{ParamDecl, Params},
-    pubsub::{DEFAULT_MAX_SAMPLE_BYTES, LimitedAdapter, TypedPublisher, TypedSubscription},
+    pubsub::{
+        AckedPublisher, DEFAULT_MAX_SAMPLE_BYTES, LimitedAdapter, TypedPublisher, TypedSubscription,
+    },
     realtime, rosout,
 };
 
@@ -208,6 +210,46 @@ impl RatNode {
         qos: QosProfile,
     ) -> Result<TypedPublisher<M>> {
         self.publisher_typed(topic, M::message_type_name(), qos)
+    }
+
+    /// Creates a publisher that can wait for its readers' acknowledgements
+    /// ([`AckedPublisher`]), for a `ratbot-msgs` type.
+    pub fn acked_publisher<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<AckedPublisher<M>> {
+        let topic = self.remapped(topic);
+        let ns = self.node_ref().namespace().to_string();
+        let node_name = NodeName::new(&ns, "node").map_err(|e| NodeError::BadName {
+            name: ns.clone(),
+            reason: e.to_string(),
+        })?;
+        let dds_name = topic_name(&topic)?.to_dds_name("rt", &node_name, "");
+        let dp = self.context().domain_participant();
+        // Keep all: a KeepLast writer does not wait for a reader that has acknowledged
+        // nothing yet (rustdds patch 6, third_party/PATCHES.md), so its acknowledgement
+        // wait would end before the first ACKNACK.
+        let qos = qos.history(ros2_client::qos::History::KeepAll);
+        let qos: rustdds::QosPolicies = (&qos).into();
+        let dds = |e: rustdds::dds::CreateError| NodeError::Publish {
+            topic: topic.clone(),
+            reason: e.to_string(),
+        };
+        let t = dp
+            .create_topic(
+                dds_name,
+                M::message_type_name().dds_msg_type(),
+                &qos,
+                rustdds::TopicKind::NoKey,
+            )
+            .map_err(dds)?;
+        let writer = dp
+            .create_publisher(&qos)
+            .map_err(dds)?
+            .create_datawriter_no_key::<M, rustdds::CDRSerializerAdapter<M>>(&t, Some(qos))
+            .map_err(dds)?;
+        Ok(AckedPublisher::new(writer, topic))
     }
 
     /// Creates a subscription for a `ratbot-msgs` type.

@@ -21,6 +21,75 @@ use crate::error::{NodeError, Result};
 /// Minimum interval between two "undecodable sample" warnings of one subscription.
 pub const BAD_SAMPLE_WARN_INTERVAL: Duration = Duration::from_secs(1);
 
+/// A publisher that can wait until its reliable readers have acknowledged what it wrote,
+/// for a one-shot command from a short-lived tool (`ratbot-ctl gait`): exiting right
+/// after the write loses a sample that still needs a repair (a lossy link, or a secured
+/// reader whose keys arrived after the write). ros2-client's `Publisher` does not expose
+/// rustdds's acknowledgement wait, so this is a rustdds writer on the node's participant
+/// (it is missing from the node's `ros_discovery_info` graph entry, nothing else).
+pub struct AckedPublisher<M: Serialize> {
+    writer: no_key::DataWriter<M, rustdds::CDRSerializerAdapter<M>>,
+    topic: String,
+    /// Matched readers, from the writer's PublicationMatched events.
+    matched: std::cell::Cell<i32>,
+}
+
+impl<M: Serialize> AckedPublisher<M> {
+    pub(crate) fn new(
+        writer: no_key::DataWriter<M, rustdds::CDRSerializerAdapter<M>>,
+        topic: String,
+    ) -> Self {
+        Self {
+            writer,
+            topic,
+            matched: std::cell::Cell::new(0),
+        }
+    }
+    /// Publishes one message.
+    pub fn publish(&self, msg: M) -> Result<()> {
+        self.writer
+            .write(msg, None)
+            .map_err(|e| NodeError::Publish {
+                topic: self.topic.clone(),
+                reason: e.to_string(),
+            })
+    }
+    /// How many readers have matched (rustdds's `get_matched_subscriptions` is a
+    /// placeholder that panics: this counts its status events).
+    pub fn matched(&self) -> usize {
+        use rustdds::{StatusEvented, dds::statusevents::DataWriterStatus};
+        while let Some(status) = self.writer.try_recv_status() {
+            if let DataWriterStatus::PublicationMatched { current, .. } = status {
+                self.matched.set(current.count());
+            }
+        }
+        self.matched.get().max(0) as usize
+    }
+    /// Waits until `n` readers have matched, or `timeout`; whether they did.
+    pub async fn wait_for_matched(&self, n: usize, timeout: Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + timeout;
+        while self.matched() < n {
+            if tokio::time::Instant::now() >= deadline {
+                return false;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        true
+    }
+    /// Waits until every matched reader has acknowledged everything written, or
+    /// `timeout`; whether they did.
+    pub async fn wait_acknowledged(&self, timeout: Duration) -> bool {
+        matches!(
+            tokio::time::timeout(timeout, self.writer.async_wait_for_acknowledgments()).await,
+            Ok(Ok(true))
+        )
+    }
+    /// The ROS topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
 /// A typed publisher on one ROS topic.
 pub struct TypedPublisher<M: Serialize> {
     inner: Publisher<M>,
