@@ -171,11 +171,14 @@ pub fn foot_trace(
 }
 
 /// A hind foot's path over the ground, per controller: `(x from the window's start m,
-/// height of the foot's bottom above the floor m, touching)`.
+/// height of the foot's bottom above the floor m, touching)`. Only the MuJoCo twin has
+/// feet on a floor.
+#[cfg(feature = "mujoco")]
 pub struct FootPath {
     pub frequency: f64,
     pub per_controller: Vec<(ControllerKind, Vec<FootPoint>)>,
 }
 
 /// `(x m, height m, touching)`.
+#[cfg(feature = "mujoco")]
 pub type FootPoint = (f64, f64, bool);
