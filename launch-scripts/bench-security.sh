@@ -5,8 +5,7 @@
 # Runs `ratbot-bench pong` and `ratbot-bench ping` inside launch-scripts/netns-run, the
 # secured rounds with a keystore made by make-keystore.sh (enclaves /bench_ping and
 # /bench_pong, the nodes' own names) and ROS_SECURITY_ENABLE=true, STRATEGY=Enforce.
-# ratbot-bench must be built with the feature:
-#   cargo build --release -p ratbot-bench --features ratbot-node/security
+# Build it first (launch-scripts/build.sh; DDS Security is in every build).
 # One line per round: security=off|on, ratbot-bench ping's rtt percentiles, sent/lost,
 # and pong_cpu_s, the CPU seconds the pong process used while pinged.
 #
@@ -24,7 +23,7 @@ while [ "$#" -gt 0 ]; do
     --rounds) rounds=$2; shift 2 ;;
     --duration) duration=$2; shift 2 ;;
     --qos) qos=$2; shift 2 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "bench-security.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done

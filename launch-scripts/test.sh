@@ -1,7 +1,8 @@
 #!/bin/sh
 # Runs every test of the project: builds all binaries once (the multi-process tests start
 # them), then `cargo test --workspace`, then the checks against independent
-# implementations (Cyclone DDS, the ROBOTIS Dynamixel SDK, the MCAP/rosbags readers), all
+# implementations (Cyclone DDS, the ROBOTIS Dynamixel SDK, the MCAP/rosbags readers) and
+# the patched rustdds's own library tests, all
 # inside a private loopback-only network namespace (launch-scripts/netns-run) so DDS
 # discovery never leaves the machine. Extra arguments go to `cargo test` (e.g.
 # `-p ratbot-core`). The Python packages of those checks (tests/interop/requirements.txt)
@@ -15,8 +16,10 @@ if ! python3 -c "import cyclonedds, dynamixel_sdk, mcap, mcap_ros2, rosbags, yam
     exit 1
   }
 fi
-# The namespace has no network: download every crate the build and tests need first.
+# The namespace has no network: download every crate the build and tests need first
+# (the patched rustdds's own tests have their own lock file).
 cargo fetch --locked
+cargo fetch --locked --manifest-path third_party/rustdds/Cargo.toml
 # The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
 # wheel) and the cargo features that build the twin with it.
 launch-scripts/fetch-mujoco.sh
@@ -32,4 +35,9 @@ exec launch-scripts/netns-run sh -c '
       "$check"
     fi
   done
+  # The patched rustdds (third_party/PATCHES.md) passes its own library tests, with the
+  # security feature we build it with; its own target dir, its own lock file.
+  echo "== third_party/rustdds: cargo test --lib --features security"
+  CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-target}/rustdds-tests \
+    cargo test --locked --offline --manifest-path third_party/rustdds/Cargo.toml --lib --features security
 ' test.sh "$@"

@@ -721,3 +721,126 @@ fn joint_commands_stay_on_the_robot() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// p50, p99 and max of `v`, microseconds.
+fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        v.get(((v.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+    };
+    (
+        at(0.5).unwrap_or(f64::NAN),
+        at(0.99).unwrap_or(f64::NAN),
+        v.last().copied().unwrap_or(f64::NAN),
+    )
+}
+
+/// The robot's loop timing whatever the link does: the gait's period jitter (its
+/// `--timing-log`, 200 Hz) with the laptop recording, through 20 % random loss each way,
+/// and with the link down, 15 s each. Timing on this shared machine is a measurement, not
+/// a pass or fail, so it is ignored in the default run and prints its numbers (in the
+/// README); it checks only that the gait ticked through every phase:
+///
+///     launch-scripts/netns-run cargo test -p ratbot-system-tests --test two_hosts -- --ignored loop_timing --nocapture
+#[test]
+#[ignore = "a 60 s measurement: launch-scripts/netns-run cargo test -p ratbot-system-tests --test two_hosts -- --ignored loop_timing --nocapture"]
+fn robot_loop_timing_whatever_the_link_does() {
+    const DOMAIN: u16 = domains::TWO_HOSTS_LOOP_TIMING;
+    const PHASE: Duration = Duration::from_secs(15);
+    const PERIOD_S: f64 = 1.0 / 200.0;
+    let Some(lab) = Lab::up("timing", false) else {
+        return;
+    };
+    let dir = temp("timing");
+    let bag = dir.join("laptop.mcap");
+    let ticks = dir.join("gait-ticks.log");
+    let ticks_arg = ticks.to_str().expect("utf-8 path").to_string();
+    let mut robot = robot_graph(
+        &lab,
+        DOMAIN,
+        &["--stride-frequency", "1.3", "--timing-log", &ticks_arg],
+    );
+    let mut rec = lab.start(
+        "laptop",
+        "ratbot-record",
+        DOMAIN,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            bag.to_str().unwrap(),
+            "/gait/state",
+            "/spine/state",
+            "/imu/data",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(5));
+    let mut phases = Vec::new();
+    for name in [
+        "link up, laptop recording",
+        "20 % random loss each way",
+        "link down",
+    ] {
+        match name {
+            "20 % random loss each way" => lab.loss("lab", 20.0),
+            "link down" => {
+                lab.loss("lab", 0.0);
+                lab.link("lab", false);
+            }
+            _ => {}
+        }
+        let start = std::time::Instant::now();
+        std::thread::sleep(PHASE);
+        phases.push((name, start, std::time::Instant::now()));
+    }
+    lab.link("lab", true);
+    for n in &mut robot {
+        n.assert_running();
+    }
+    // The gait flushes its tick log as it stops; its last tick is about now.
+    let stopped = std::time::Instant::now();
+    assert_eq!(
+        robot[0].interrupt(),
+        Some(0),
+        "gait: {}",
+        robot[0].log_text()
+    );
+    stop_recorder(&mut rec);
+    let text = std::fs::read_to_string(&ticks).expect("tick log");
+    let last = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next()?.parse::<u64>().ok())
+        .max()
+        .expect("ticks");
+    // Tick i woke at about `stopped - (last - i) * period` (Rate's index counts periods).
+    let index_at = |t: std::time::Instant| {
+        last.saturating_sub((stopped.duration_since(t).as_secs_f64() / PERIOD_S) as u64)
+    };
+    for (name, start, end) in phases {
+        // One second after each change settles; the window ends at the next change.
+        let (from, to) = (index_at(start + Duration::from_secs(1)), index_at(end));
+        let window: String = text
+            .lines()
+            .filter(|l| {
+                l.split_whitespace()
+                    .next()
+                    .and_then(|i| i.parse::<u64>().ok())
+                    .is_some_and(|i| i > from && i <= to)
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let (jitter, late) = ratbot_node::rate::tick_log_timing(&window, 0);
+        let n = jitter.len();
+        let (j50, j99, jmax) = percentiles(jitter);
+        let (_, l99, _) = percentiles(late);
+        eprintln!(
+            "gait on robot, {name}: {n} periods, jitter p50 {j50:.0} us p99 {j99:.0} us max {jmax:.0} us, late p99 {l99:.0} us"
+        );
+        assert!(
+            n > 2000,
+            "{name}: the gait ticked {n} times in 14 s, not about 2800"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -282,29 +282,8 @@ fn run_chain(o: &SuiteOpts, hz: f64, rt: Option<u8>) -> Result<ChainRun> {
 
 /// Period jitter `|t_i - t_{i-1} - period|` of consecutive ticks, and wake-up lateness,
 /// from a `TickLog` (`<index> <late_ns>` lines), ignoring ticks with index <= `skip`.
-/// Tick i wakes at `start + i * period + late_i`, so the period error is `late_i - late_{i-1}`.
 pub fn loop_timing(text: &str, skip: u64) -> (Summary, Summary) {
-    let mut prev: Option<(u64, f64)> = None;
-    let (mut jitter, mut late) = (Vec::new(), Vec::new());
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        let (Some(Ok(i)), Some(Ok(l))) = (
-            it.next().map(str::parse::<u64>),
-            it.next().map(str::parse::<f64>),
-        ) else {
-            continue;
-        };
-        if i > skip {
-            late.push(l / 1e3);
-            if let Some((pi, pl)) = prev
-                && i == pi + 1
-            {
-                // wake_i - wake_{i-1} = period + late_i - late_{i-1}
-                jitter.push((l - pl).abs() / 1e3);
-            }
-        }
-        prev = Some((i, l));
-    }
+    let (mut jitter, mut late) = ratbot_node::rate::tick_log_timing(text, skip);
     (Summary::of_us(&mut jitter), Summary::of_us(&mut late))
 }
 

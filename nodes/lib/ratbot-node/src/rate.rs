@@ -250,6 +250,34 @@ impl TickLog {
     }
 }
 
+/// A [`TickLog`]'s text read back, ignoring ticks with index <= `skip`: the period errors
+/// `|t_i - t_{i-1} - period|` of consecutive ticks and each tick's wake-up lateness, both
+/// in microseconds. Tick i wakes at `start + i * period + late_i`, so the period error is
+/// `late_i - late_{i-1}`. Lines that do not parse are skipped.
+pub fn tick_log_timing(text: &str, skip: u64) -> (Vec<f64>, Vec<f64>) {
+    let mut prev: Option<(u64, f64)> = None;
+    let (mut jitter, mut late) = (Vec::new(), Vec::new());
+    for line in text.lines() {
+        let mut it = line.split_whitespace();
+        let (Some(Ok(i)), Some(Ok(l))) = (
+            it.next().map(str::parse::<u64>),
+            it.next().map(str::parse::<f64>),
+        ) else {
+            continue;
+        };
+        if i > skip {
+            late.push(l / 1e3);
+            if let Some((pi, pl)) = prev
+                && i == pi + 1
+            {
+                jitter.push((l - pl).abs() / 1e3);
+            }
+        }
+        prev = Some((i, l));
+    }
+    (jitter, late)
+}
+
 /// A period checked from inside another loop (a control tick, a `select!`): due once per
 /// period, for the 1 s statuses of a node. Costs a clock read per check and no wakeup.
 #[derive(Debug, Clone)]

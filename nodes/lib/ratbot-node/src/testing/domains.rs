@@ -97,6 +97,7 @@ domains! {
     TWO_HOSTS_LOSS_20 = 216, 1;
     TWO_HOSTS_DDS_INTERFACES = 217, 1;
     TWO_HOSTS_JOINT_COMMANDS = 218, 1;
+    TWO_HOSTS_LOOP_TIMING = 228, 1;
     // nodes/lib/ratbot-node/tests/security.rs
     SECURITY_PUBSUB = 220, 1;
     SECURITY_LOCAL_DENY = 221, 1;
