@@ -85,7 +85,7 @@ impl SecurityEnv {
             if enforce {
                 return Err(NodeError::Security(format!(
                     "{ENV_ENABLE}=true and {ENV_STRATEGY}=Enforce, but this build lacks DDS \
-                     Security (build with `--features security`)"
+                     Security (ratbot-node's `security` feature, on by default, is off)"
                 )));
             }
             tracing::warn!(
@@ -244,7 +244,7 @@ pub(crate) fn secure(
     enclave_dir: &Path,
 ) -> Result<rustdds::DomainParticipantBuilder> {
     Err(NodeError::Security(format!(
-        "enclave {} asked for, but this build lacks DDS Security (build with `--features security`)",
+        "enclave {} asked for, but this build lacks DDS Security (ratbot-node's `security` feature, on by default, is off)",
         enclave_dir.display()
     )))
 }
