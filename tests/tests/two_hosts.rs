@@ -641,6 +641,26 @@ fn dds_interfaces_keeps_rtps_off_the_other_interface() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `ratbot-record` on the laptop, pinned to its lab0, of what a user watches: the gait's
+/// and the spine's states and the IMU.
+fn laptop_states_recorder(lab: &Lab, domain: u16, bag: &Path) -> NodeProcess {
+    let out = bag.to_str().expect("utf-8 path");
+    lab.start(
+        "laptop",
+        "ratbot-record",
+        domain,
+        &[
+            "--dds-interfaces",
+            "lab0",
+            "-o",
+            out,
+            "/gait/state",
+            "/spine/state",
+            "/imu/data",
+        ],
+    )
+}
+
 /// `/joint_commands` (gait and spine to the mock, 400 samples/s) and `/joint_states` stay
 /// on the robot: with the laptop recording what it records in a run, no DATA, HEARTBEAT
 /// or GAP of their writers crosses the robot's `lab0` either way, counted per topic from
@@ -658,20 +678,7 @@ fn joint_commands_stay_on_the_robot() {
     let bag = dir.join("laptop.mcap");
     let crossing = lab.topics("robot", "lab0", 15.0);
     let mut robot = robot_graph(&lab, DOMAIN, &["--stride-frequency", "1.3"]);
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
-        DOMAIN,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/spine/state",
-            "/imu/data",
-        ],
-    );
+    let mut rec = laptop_states_recorder(&lab, DOMAIN, &bag);
     let a = crossing.wait();
     for n in &mut robot {
         n.assert_running();
@@ -761,20 +768,7 @@ fn robot_loop_timing_whatever_the_link_does() {
         DOMAIN,
         &["--stride-frequency", "1.3", "--timing-log", &ticks_arg],
     );
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
-        DOMAIN,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/spine/state",
-            "/imu/data",
-        ],
-    );
+    let mut rec = laptop_states_recorder(&lab, DOMAIN, &bag);
     std::thread::sleep(Duration::from_secs(5));
     let mut phases = Vec::new();
     for name in [

@@ -204,7 +204,7 @@ static ONE_GRAPH: std::sync::Mutex<()> = std::sync::Mutex::new(());
 const SECURED_MATCH: Duration = Duration::from_secs(90);
 
 /// The secured laptop commands the secured gait and spine with one command (no
-/// `--repeat`), as `ros2 topic pub --once` would; its recording decodes as before. A
+/// `--repeat`); its recording decodes as before. A
 /// single command used to be lost: ratbot-ctl exited 0.5 s after the write, before the
 /// repair of a sample written ahead of the readers' keys; it now waits for the
 /// acknowledgements. (Laptop and robot start together; for the mock too and a late
