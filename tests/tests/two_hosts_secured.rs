@@ -508,7 +508,7 @@ fn the_laptop_recording_everything_gets_no_joint_commands() {
     // Presence only, of the gait's state and the mock's (robot-internal) joint states:
     // eleven secured readers of debug builds on 2 cores get a load-dependent share
     // (/imu/data 22-64 of about 12,000 samples in 25 s), and /spine/state was missing from
-    // 1 of 6 runs (0, 34, 1,274, 1,292, 6,007 in the others), as /diagnostics always is
+    // 1 of 6 runs (34 to 6,007 samples in the 5 others), as /diagnostics always is
     // (README, DDS Security, "What does not work").
     for topic in ["/gait/state", "/joint_states"] {
         assert!(
