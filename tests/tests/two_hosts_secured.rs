@@ -423,8 +423,8 @@ fn a_node_without_its_enclave_files_refuses_to_start() {
 
 /// The laptop records everything (`ratbot-record --all`) from the secured robot: its
 /// enclave (`operator`) may not subscribe to `/joint_commands`, so that one topic is
-/// refused by its own access control and named in the log, and every other topic the
-/// robot publishes, its internal `/joint_states` too, is recorded. `ratbot-ctl echo
+/// refused by its own access control and named in the log, while the gait's state and
+/// the robot-internal `/joint_states` are recorded. `ratbot-ctl echo
 /// /joint_commands` with the laptop's enclave fails the same way. (A peer that skipped its
 /// own check would meet the robot's: rustdds checks a remote reader's permissions,
 /// `check_remote_datareader`. Unsecured, the servo commands cross only when a laptop asks:
