@@ -19,6 +19,14 @@ fi
 # The namespace has no network: download every crate the build and tests need first
 # (the patched rustdds's own tests have their own lock file).
 cargo fetch --locked
+# A clean build and test run takes about 5 GB under target/; a full disk shows up as a
+# linker crash ("Bus error"), so say it before.
+target_fs=${CARGO_TARGET_DIR:-target}
+[ -d "$target_fs" ] || target_fs=.
+free_kb=$(df -Pk "$target_fs" | awk 'NR == 2 { print $4 }')
+if [ "${free_kb:-0}" -lt 6000000 ]; then
+  echo "test.sh: warning: only $((free_kb / 1024)) MB free under $target_fs; a clean build and test run needs about 5 GB" >&2
+fi
 cargo fetch --locked --manifest-path third_party/rustdds/Cargo.toml
 # The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
 # wheel) and the cargo features that build the twin with it.
@@ -38,6 +46,6 @@ exec launch-scripts/netns-run sh -c '
   # The patched rustdds (third_party/PATCHES.md) passes its own library tests, with the
   # security feature we build it with; its own target dir, its own lock file.
   echo "== third_party/rustdds: cargo test --lib --features security"
-  CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-target}/rustdds-tests \
+  CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-target}/rustdds-tests CARGO_PROFILE_DEV_DEBUG=line-tables-only \
     cargo test --locked --offline --manifest-path third_party/rustdds/Cargo.toml --lib --features security
 ' test.sh "$@"
