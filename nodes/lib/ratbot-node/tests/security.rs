@@ -93,3 +93,67 @@ fn a_bad_enclave_file_refuses_the_participant_naming_it() {
     assert!(msg.contains("cert.pem"), "{msg}");
     let _ = std::fs::remove_dir_all(&ks);
 }
+
+/// rustdds took the security plugins' lock and then the participant's when it made a
+/// reader or a writer, and the participant's and then the plugins' when it made a topic
+/// (rustdds patch 15): a secured node whose spinner made its readers while the node made
+/// a topic hung for good (seen in a CI run of the test above). Both orders, from two
+/// threads of one secured participant, many times; a deadlock shows as a timeout.
+#[test]
+fn topics_and_readers_made_from_two_threads_do_not_deadlock() {
+    use rustdds::{QosPolicyBuilder, TopicKind};
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    require_netns();
+    const ROUNDS: usize = 300;
+    let ks = keystore("race");
+    let mut dds = DdsConfig::with_domain(domains::SECURITY_LOCK_ORDER).expect("domain id");
+    dds.enclave = Some(ks.join("enclaves/t/observer"));
+    let dp = dds
+        .create_context()
+        .expect("secured context")
+        .domain_participant();
+    let qos = QosPolicyBuilder::new().build();
+    let type_name = "ratbot_test::msg::dds_::Note_";
+    let topic = dp
+        .create_topic(
+            "rt/gait/state".into(),
+            type_name.into(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .expect("topic");
+    let subscriber = dp.create_subscriber(&qos).expect("subscriber");
+    let (done, finished) = mpsc::channel();
+    let topics = {
+        let (dp, qos, done) = (dp.clone(), qos.clone(), done.clone());
+        std::thread::spawn(move || {
+            for i in 0..ROUNDS {
+                // Refused or not (the observer's permissions), it takes both locks.
+                let _ = dp.create_topic(
+                    format!("rt/race_{i}"),
+                    type_name.into(),
+                    &qos,
+                    TopicKind::NoKey,
+                );
+            }
+            let _ = done.send("topics");
+        })
+    };
+    let readers = std::thread::spawn(move || {
+        for _ in 0..ROUNDS {
+            let _ = subscriber.create_datareader_no_key_cdr::<Note>(&topic, None);
+        }
+        let _ = done.send("readers");
+    });
+    for _ in 0..2 {
+        let which = finished
+            .recv_timeout(Duration::from_secs(120))
+            .expect("deadlock: making topics and readers from two threads did not finish in 120 s");
+        eprintln!("{which}: {ROUNDS} made");
+    }
+    topics.join().expect("topics thread");
+    readers.join().expect("readers thread");
+    let _ = std::fs::remove_dir_all(&ks);
+}

@@ -101,6 +101,7 @@ domains! {
     // nodes/lib/ratbot-node/tests/security.rs
     SECURITY_PUBSUB = 220, 1;
     SECURITY_LOCAL_DENY = 221, 1;
+    SECURITY_LOCK_ORDER = 229, 1;
     // tests/tests/two_hosts_secured.rs (its refusal tests without the lab: SECURITY_REFUSAL)
     TWO_HOSTS_SECURED_COMMAND = 222, 1;
     TWO_HOSTS_SECURED_INTRUDER = 223, 1;
