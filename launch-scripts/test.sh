@@ -16,9 +16,6 @@ if ! python3 -c "import cyclonedds, dynamixel_sdk, mcap, mcap_ros2, rosbags, yam
     exit 1
   }
 fi
-# The namespace has no network: download every crate the build and tests need first
-# (the patched rustdds's own tests have their own lock file).
-cargo fetch --locked
 # A clean build and test run takes about 5 GB under target/; a full disk shows up as a
 # linker crash ("Bus error"), so say it before.
 target_fs=${CARGO_TARGET_DIR:-target}
@@ -27,6 +24,9 @@ free_kb=$(df -Pk "$target_fs" | awk 'NR == 2 { print $4 }')
 if [ "${free_kb:-0}" -lt 6000000 ]; then
   echo "test.sh: warning: only $((free_kb / 1024)) MB free under $target_fs; a clean build and test run needs about 5 GB" >&2
 fi
+# The namespace has no network: download every crate the build and tests need first
+# (the patched rustdds's own tests have their own lock file).
+cargo fetch --locked
 cargo fetch --locked --manifest-path third_party/rustdds/Cargo.toml
 # The MuJoCo twin: its library (launch-scripts/fetch-mujoco.sh, from the mujoco==3.17.0
 # wheel) and the cargo features that build the twin with it.
