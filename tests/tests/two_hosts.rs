@@ -81,19 +81,11 @@ fn laptop_commands_the_robot_and_records_it() {
     let dir = temp("basic");
     let bag = dir.join("laptop.mcap");
     let mut robot = robot_graph(&lab, DOMAIN, &[]);
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
+    let mut rec = laptop_recorder(
+        &lab,
         DOMAIN,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/spine/state",
-            "/gait/command",
-        ],
+        &bag,
+        &["/gait/state", "/spine/state", "/gait/command"],
     );
     // gait + spine + the recorder.
     ctl_gait(&lab, DOMAIN, 1.3, 3);
@@ -158,20 +150,11 @@ fn command_lease_stands_the_robot_when_the_laptop_goes_quiet() {
         DOMAIN,
         &["--command-lease", "1.5", "--command-lease-ramp", "1"],
     );
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
+    let mut rec = laptop_recorder(
+        &lab,
         DOMAIN,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/gait/command",
-            "/diagnostics",
-            "/rosout",
-        ],
+        &bag,
+        &["/gait/state", "/gait/command", "/diagnostics", "/rosout"],
     );
     // 6 s of commands at 2 Hz: 4x the lease.
     ctl_gait_with(&lab, DOMAIN, 1.3, 3, &["--repeat", "2", "--for", "6"]);
@@ -288,19 +271,7 @@ fn outage_run(name: &str, domain: u16, outage: Duration) -> OutageResult {
     let dir = temp(name);
     let bag = dir.join("laptop.mcap");
     let mut robot = robot_graph(&lab, domain, &["--stride-frequency", "1.3"]);
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
-        domain,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/imu/data",
-        ],
-    );
+    let mut rec = laptop_recorder(&lab, domain, &bag, &["/gait/state", "/imu/data"]);
     std::thread::sleep(Duration::from_secs(8));
     let cut = now_ns();
     lab.link("lab", false);
@@ -461,20 +432,7 @@ fn loss_run(name: &str, domain: u16, percent: f64) {
     let bag = dir.join("laptop.mcap");
     let mut robot = robot_graph(&lab, domain, &["--stride-frequency", "1.3"]);
     lab.loss("lab", percent);
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
-        domain,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-            "/spine/state",
-            "/imu/data",
-        ],
-    );
+    let mut rec = laptop_recorder(&lab, domain, &bag, &USER_STATES);
     // Commands one after another, each a new ctl process (discovery under loss too).
     let sequence = [1.5, 1.1];
     for &f in &sequence {
@@ -606,18 +564,7 @@ fn dds_interfaces_keeps_rtps_off_the_other_interface() {
     let mut robot = robot_graph(&lab, DOMAIN, &["--stride-frequency", "1.3"]);
     let dir = temp("pin");
     let bag = dir.join("laptop.mcap");
-    let mut rec = lab.start(
-        "laptop",
-        "ratbot-record",
-        DOMAIN,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            bag.to_str().unwrap(),
-            "/gait/state",
-        ],
-    );
+    let mut rec = laptop_recorder(&lab, DOMAIN, &bag, &["/gait/state"]);
     std::thread::sleep(Duration::from_secs(10));
     for n in &mut robot {
         n.assert_running();
@@ -641,25 +588,16 @@ fn dds_interfaces_keeps_rtps_off_the_other_interface() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `ratbot-record` on the laptop, pinned to its lab0, of what a user watches: the gait's
-/// and the spine's states and the IMU.
-fn laptop_states_recorder(lab: &Lab, domain: u16, bag: &Path) -> NodeProcess {
+/// `ratbot-record` on the laptop, pinned to its lab0, writing `topics` to `bag`.
+fn laptop_recorder(lab: &Lab, domain: u16, bag: &Path, topics: &[&str]) -> NodeProcess {
     let out = bag.to_str().expect("utf-8 path");
-    lab.start(
-        "laptop",
-        "ratbot-record",
-        domain,
-        &[
-            "--dds-interfaces",
-            "lab0",
-            "-o",
-            out,
-            "/gait/state",
-            "/spine/state",
-            "/imu/data",
-        ],
-    )
+    let mut args = vec!["--dds-interfaces", "lab0", "-o", out];
+    args.extend_from_slice(topics);
+    lab.start("laptop", "ratbot-record", domain, &args)
 }
+
+/// What a user watches: the gait's and the spine's states and the IMU.
+const USER_STATES: [&str; 3] = ["/gait/state", "/spine/state", "/imu/data"];
 
 /// `/joint_commands` (gait and spine to the mock, 400 samples/s) and `/joint_states` stay
 /// on the robot: with the laptop recording what it records in a run, no DATA, HEARTBEAT
@@ -678,7 +616,7 @@ fn joint_commands_stay_on_the_robot() {
     let bag = dir.join("laptop.mcap");
     let crossing = lab.topics("robot", "lab0", 15.0);
     let mut robot = robot_graph(&lab, DOMAIN, &["--stride-frequency", "1.3"]);
-    let mut rec = laptop_states_recorder(&lab, DOMAIN, &bag);
+    let mut rec = laptop_recorder(&lab, DOMAIN, &bag, &USER_STATES);
     let a = crossing.wait();
     for n in &mut robot {
         n.assert_running();
@@ -768,7 +706,7 @@ fn robot_loop_timing_whatever_the_link_does() {
         DOMAIN,
         &["--stride-frequency", "1.3", "--timing-log", &ticks_arg],
     );
-    let mut rec = laptop_states_recorder(&lab, DOMAIN, &bag);
+    let mut rec = laptop_recorder(&lab, DOMAIN, &bag, &USER_STATES);
     std::thread::sleep(Duration::from_secs(5));
     let mut phases = Vec::new();
     for name in [
