@@ -7,6 +7,7 @@
 //! - [`node`]: [`RatNode`] / [`NodeBuilder`] with parameter services and rosout.
 //! - [`params`]: typed parameter declarations, validation, change notifications.
 //! - [`pubsub`]: typed publishers, subscriptions that survive undecodable samples.
+//! - [`listener`]: a subscription handled on the thread that received it (no hand-off).
 //! - [`rosout`]: `tracing` to stderr and `/rosout`.
 //! - [`diagnostics`]: `/diagnostics` helper.
 //! - [`shutdown`]: SIGINT/SIGTERM token.
@@ -22,6 +23,7 @@ pub mod context;
 pub mod device;
 pub mod diagnostics;
 pub mod error;
+pub mod listener;
 pub mod names;
 pub mod node;
 pub mod params;
@@ -40,6 +42,7 @@ pub use context::DdsConfig;
 pub use device::{Backoff, Device, DeviceLink, DeviceThread};
 pub use diagnostics::{Diagnostics, Status};
 pub use error::{NodeError, Result};
+pub use listener::Listener;
 pub use names::{NodeArgs, parse_cli};
 pub use node::{NodeBuilder, RatNode};
 pub use params::{ParamChange, ParamDecl, ParamMirror, Params};

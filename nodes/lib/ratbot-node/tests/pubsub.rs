@@ -268,3 +268,110 @@ async fn set_parameter_via_service() {
     assert_eq!(got.values[0].double_value, 0.05);
     assert_eq!(got.values[1].int_value, 1);
 }
+
+/// A listener runs its handler on rustdds's event-loop thread, can publish from it, keeps
+/// going after a handler panic, and stops when dropped.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn listener_handles_samples_on_the_dds_thread() {
+    use std::sync::{Arc, Mutex};
+    require_netns();
+    let mut a = node("listener_talker", domains::PUBSUB_LISTENER);
+    let mut b = node("listener_echo", domains::PUBSUB_LISTENER);
+    let p = a
+        .publisher_typed::<Good>("/to_listener", good_type(), qos::reliable())
+        .unwrap();
+    let echoes = a
+        .subscription_typed::<Good>("/from_listener", good_type(), qos::reliable())
+        .unwrap();
+    let echo = b
+        .publisher_typed::<Good>("/from_listener", good_type(), qos::reliable())
+        .unwrap();
+    let seen: Arc<Mutex<Vec<(u64, String)>>> = Arc::default();
+    let log = Arc::clone(&seen);
+    let listener = b
+        .subscription_typed::<Good>("/to_listener", good_type(), qos::reliable())
+        .unwrap()
+        .listen(move |m: Good, _| {
+            let thread = std::thread::current().name().unwrap_or("").to_string();
+            log.lock().unwrap().push((m.seq, thread));
+            assert_ne!(m.text, "panic", "a handler panic on purpose");
+            echo.publish(m).expect("publish from the listener");
+        });
+    let count = |seen: &Arc<Mutex<Vec<(u64, String)>>>| seen.lock().unwrap().len();
+
+    // Discovery: until the first sample arrives (and its echo).
+    let deadline = Instant::now() + DISCOVERY_TIMEOUT;
+    let mut i = 0;
+    while count(&seen) == 0 {
+        p.publish(Good {
+            seq: i,
+            sent_ns: 0,
+            text: "hello".into(),
+        })
+        .unwrap();
+        i += 1;
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        assert!(Instant::now() < deadline, "the listener got nothing");
+    }
+    let first = tokio::time::timeout(DISCOVERY_TIMEOUT, echoes.recv())
+        .await
+        .expect("no echo from the listener");
+    assert_eq!(first.0.text, "hello");
+    while echoes.try_recv().is_some() {}
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    seen.lock().unwrap().clear();
+
+    for seq in 1000..1100u64 {
+        let text = if seq == 1010 { "panic" } else { "x" };
+        p.publish(Good {
+            seq,
+            sent_ns: 0,
+            text: text.into(),
+        })
+        .unwrap();
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while count(&seen) < 100 {
+        assert!(
+            Instant::now() < deadline,
+            "{} of 100 samples reached the listener",
+            count(&seen)
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let got = seen.lock().unwrap().clone();
+    let seqs: Vec<u64> = got.iter().map(|(s, _)| *s).collect();
+    assert_eq!(
+        seqs,
+        (1000..1100).collect::<Vec<_>>(),
+        "in order, each once"
+    );
+    for (seq, thread) in &got {
+        assert!(
+            thread.starts_with("RustDDS Participant"),
+            "sample {seq} handled on thread {thread:?}, not rustdds's event loop"
+        );
+    }
+    assert_eq!(listener.handler_panics(), 1);
+    // 99 echoes: the one that panicked was not echoed.
+    let mut echoed = 0;
+    while echoed < 99 {
+        tokio::time::timeout(Duration::from_secs(5), echoes.recv())
+            .await
+            .unwrap_or_else(|_| panic!("{echoed} of 99 echoes came back"));
+        echoed += 1;
+    }
+
+    drop(listener);
+    for seq in 2000..2010u64 {
+        p.publish(Good {
+            seq,
+            sent_ns: 0,
+            text: "after drop".into(),
+        })
+        .unwrap();
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    assert_eq!(count(&seen), 100, "handled after the listener was dropped");
+}
