@@ -115,12 +115,13 @@ fn follow(mut child: Child, mut on_line: impl FnMut(&str)) -> Result<Output> {
     })
 }
 
-/// `cpu_us_per_msg`, `ddsperf_cpu_us_per_msg` and `cpu_ratio`, those that were measured.
-pub fn insert(m: &mut Metrics, ours: &Window, ddsperf: Option<&Window>) {
+/// `{prefix}cpu_us_per_msg`, `ddsperf_cpu_us_per_msg` and `{prefix}cpu_ratio`, those
+/// that were measured.
+pub fn insert(m: &mut Metrics, prefix: &str, ours: &Window, ddsperf: Option<&Window>) {
     let ours = ours.us_per_msg();
     let theirs = ddsperf.and_then(Window::us_per_msg);
     if let Some(v) = ours {
-        m.insert("cpu_us_per_msg".into(), v);
+        m.insert(format!("{prefix}cpu_us_per_msg"), v);
     }
     if let Some(v) = theirs {
         m.insert("ddsperf_cpu_us_per_msg".into(), v);
@@ -128,7 +129,7 @@ pub fn insert(m: &mut Metrics, ours: &Window, ddsperf: Option<&Window>) {
     if let (Some(a), Some(b)) = (ours, theirs)
         && b > 0.0
     {
-        m.insert("cpu_ratio".into(), a / b);
+        m.insert(format!("{prefix}cpu_ratio"), a / b);
     }
 }
 
@@ -172,7 +173,7 @@ mod tests {
         let us = w.us_per_msg().expect("window");
         assert!(us >= 50_000.0 / 50.0, "{us} us/msg");
         let mut m = Metrics::new();
-        insert(&mut m, &w, None);
+        insert(&mut m, "", &w, None);
         assert_eq!(m.get("cpu_us_per_msg"), Some(&us));
         assert!(!m.contains_key("cpu_ratio"));
         // Without marks there is no window.
@@ -219,9 +220,16 @@ mod tests {
             messages: 1000.0,
         };
         let mut m = Metrics::new();
-        insert(&mut m, &ours, Some(&theirs));
+        insert(&mut m, "", &ours, Some(&theirs));
         assert!((m["cpu_us_per_msg"] - 200.0).abs() < 1e-6);
         assert!((m["ddsperf_cpu_us_per_msg"] - 100.0).abs() < 1e-6);
         assert!((m["cpu_ratio"] - 2.0).abs() < 1e-9);
+        insert(&mut m, "listener_", &theirs, Some(&theirs));
+        assert!((m["listener_cpu_us_per_msg"] - 100.0).abs() < 1e-6);
+        assert!((m["listener_cpu_ratio"] - 1.0).abs() < 1e-9);
+        assert!(
+            (m["cpu_ratio"] - 2.0).abs() < 1e-9,
+            "the unprefixed keys stay"
+        );
     }
 }

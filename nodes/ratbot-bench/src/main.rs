@@ -83,6 +83,9 @@ enum Cmd {
     Pong {
         #[arg(long, value_enum, default_value_t = QosKind::BestEffort)]
         qos: QosKind,
+        /// Where each ping is handled.
+        #[arg(long, value_enum, default_value_t = pingpong::Handler::Task)]
+        handler: pingpong::Handler,
     },
     /// Ping at a fixed rate and print the round-trip percentiles.
     Ping {
@@ -205,7 +208,7 @@ fn run_suite(cmd: Cmd) -> Result<()> {
 async fn run_node(cli: Cli) -> Result<()> {
     match cli.cmd {
         Cmd::Run { .. } => unreachable!("handled in main"),
-        Cmd::Pong { qos } => pingpong::pong(&cli.node, qos).await,
+        Cmd::Pong { qos, handler } => pingpong::pong(&cli.node, qos, handler).await,
         Cmd::Ping {
             qos,
             rate,

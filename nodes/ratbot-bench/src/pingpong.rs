@@ -55,8 +55,18 @@ pub fn imu_sample(seq: u64) -> Imu {
     }
 }
 
+/// Where the pong handles a ping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Handler {
+    /// In the node's tokio task (`TypedSubscription::recv`), as every ratbot node does.
+    Task,
+    /// On rustdds's event-loop thread (`TypedSubscription::listen`), as `ddsperf pong`'s
+    /// listener does: no hand-off per message.
+    Listener,
+}
+
 /// Echoes every ping back until shutdown.
-pub async fn pong(args: &NodeArgs, q: QosKind) -> Result<()> {
+pub async fn pong(args: &NodeArgs, q: QosKind, handler: Handler) -> Result<()> {
     let mut node = NodeBuilder::new("bench_pong")
         .args(args)
         .rosout(false)
@@ -64,17 +74,30 @@ pub async fn pong(args: &NodeArgs, q: QosKind) -> Result<()> {
     let sub = node.subscription::<Imu>(PING_TOPIC, q.profile())?;
     let publ = node.publisher::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
-    loop {
-        tokio::select! {
-            _ = shutdown.wait() => break,
-            (msg, _) = sub.recv() => {
+    match handler {
+        Handler::Task => {
+            loop {
+                tokio::select! {
+                    _ = shutdown.wait() => break,
+                    (msg, _) = sub.recv() => {
+                        if let Err(e) = publ.publish(msg) {
+                            tracing::warn!("{e}");
+                        }
+                    }
+                }
+            }
+            drop((sub, publ));
+        }
+        Handler::Listener => {
+            let listener = sub.listen(move |msg, _| {
                 if let Err(e) = publ.publish(msg) {
                     tracing::warn!("{e}");
                 }
-            }
+            });
+            shutdown.wait().await;
+            drop(listener);
         }
     }
-    drop((sub, publ));
     node.close().await;
     Ok(())
 }

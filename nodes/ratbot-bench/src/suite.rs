@@ -84,17 +84,81 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     m.insert("load1_start".into(), load1());
     let mut rss: Vec<f64> = Vec::new();
 
-    // 1. Round trip through the node runtime.
-    let qos = match o.qos {
-        QosKind::BestEffort => "best-effort",
-        QosKind::Reliable => "reliable",
-    };
+    // 1. Round trip through the node runtime: the pong handling pings in its task (the
+    // unprefixed keys), then on rustdds's event-loop thread (`listener_` keys).
     let launch = Launch {
         bin_dir: &o.bin_dir,
         domain: o.domain,
         rt,
     };
-    let mut pong = launch.start("ratbot-bench", &["pong", "--qos", qos])?;
+    let (task, pong_cpu) = run_pingpong(o, &launch, rt, "task", &mut rss)?;
+    m.extend(task);
+    let (listener, listener_cpu) = run_pingpong(o, &launch, rt, "listener", &mut rss)?;
+    m.extend(
+        listener
+            .into_iter()
+            .map(|(k, v)| (format!("listener_{k}"), v)),
+    );
+
+    // 2. ddsperf, same size and rate, same namespace.
+    let mut ddsperf_cpu = None;
+    if o.ddsperf {
+        match ddsperf::run(o.domain, 500.0, IMU_BYTES, o.duration + o.warmup, rt)? {
+            Some((d, window)) => {
+                ddsperf_cpu = Some(window);
+                m.insert("ddsperf_rtt_p50_us".into(), d.p50_us);
+                m.insert("ddsperf_rtt_p90_us".into(), d.p90_us);
+                m.insert("ddsperf_rtt_p99_us".into(), d.p99_us);
+                m.insert("ddsperf_rtt_max_us".into(), d.max_us);
+                for prefix in ["", "listener_"] {
+                    if let Some(p50) = m.get(&format!("{prefix}rtt_p50_us")).copied() {
+                        m.insert(format!("{prefix}rtt_p50_ratio"), p50 / d.p50_us);
+                    }
+                    if let Some(p99) = m.get(&format!("{prefix}rtt_p99_us")).copied() {
+                        m.insert(format!("{prefix}rtt_p99_ratio"), p99 / d.p99_us);
+                    }
+                }
+            }
+            None => eprintln!(
+                "ratbot-bench: ddsperf not installed (apt-get install cyclonedds-tools); skipping it"
+            ),
+        }
+    }
+
+    cpu::insert(&mut m, "", &pong_cpu, ddsperf_cpu.as_ref());
+    cpu::insert(&mut m, "listener_", &listener_cpu, ddsperf_cpu.as_ref());
+
+    // 3. The chain at each rate.
+    for &hz in &o.rates {
+        let c = run_chain(o, hz, rt)?;
+        rss.extend(c.rss.iter().copied());
+        for (k, v) in c.metrics {
+            m.insert(k, v);
+        }
+    }
+    m.insert("max_rss_mb".into(), rss.iter().copied().fold(0.0, f64::max));
+    m.insert("load1_end".into(), load1());
+    Ok(m)
+}
+
+/// One ping/pong run, the pong's `--handler` as given: the ping's keys and the pong's
+/// CPU over the ping's window. The pong's and the ping's RSS go to `rss`.
+fn run_pingpong(
+    o: &SuiteOpts,
+    launch: &Launch,
+    rt: Option<u8>,
+    handler: &str,
+    rss: &mut Vec<f64>,
+) -> Result<(Metrics, cpu::Window)> {
+    let qos = match o.qos {
+        QosKind::BestEffort => "best-effort",
+        QosKind::Reliable => "reliable",
+    };
+    let mut m = Metrics::new();
+    let mut pong = launch.start(
+        "ratbot-bench",
+        &["pong", "--qos", qos, "--handler", handler],
+    )?;
     let mut ping = launch.start_piped(
         "ratbot-bench",
         &[
@@ -118,7 +182,7 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     let line = text.lines().rev().find(|l| l.contains("rtt_p50_us="));
     let Some(line) = line else {
         bail!(
-            "ping (pid {ping_pid}) printed no result: {}",
+            "ping (pid {ping_pid}, pong --handler {handler}) printed no result: {}",
             pong_hint(&out)
         );
     };
@@ -138,43 +202,7 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     if let Some(v) = ping_kv.get("rss_mb") {
         rss.push(*v);
     }
-
-    // 2. ddsperf, same size and rate, same namespace.
-    let mut ddsperf_cpu = None;
-    if o.ddsperf {
-        match ddsperf::run(o.domain, 500.0, IMU_BYTES, o.duration + o.warmup, rt)? {
-            Some((d, window)) => {
-                ddsperf_cpu = Some(window);
-                m.insert("ddsperf_rtt_p50_us".into(), d.p50_us);
-                m.insert("ddsperf_rtt_p90_us".into(), d.p90_us);
-                m.insert("ddsperf_rtt_p99_us".into(), d.p99_us);
-                m.insert("ddsperf_rtt_max_us".into(), d.max_us);
-                if let Some(p50) = m.get("rtt_p50_us").copied() {
-                    m.insert("rtt_p50_ratio".into(), p50 / d.p50_us);
-                }
-                if let Some(p99) = m.get("rtt_p99_us").copied() {
-                    m.insert("rtt_p99_ratio".into(), p99 / d.p99_us);
-                }
-            }
-            None => eprintln!(
-                "ratbot-bench: ddsperf not installed (apt-get install cyclonedds-tools); skipping it"
-            ),
-        }
-    }
-
-    cpu::insert(&mut m, &pong_cpu, ddsperf_cpu.as_ref());
-
-    // 3. The chain at each rate.
-    for &hz in &o.rates {
-        let c = run_chain(o, hz, rt)?;
-        rss.extend(c.rss.iter().copied());
-        for (k, v) in c.metrics {
-            m.insert(k, v);
-        }
-    }
-    m.insert("max_rss_mb".into(), rss.iter().copied().fold(0.0, f64::max));
-    m.insert("load1_end".into(), load1());
-    Ok(m)
+    Ok((m, pong_cpu))
 }
 
 struct ChainRun {

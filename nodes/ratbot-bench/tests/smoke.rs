@@ -1,6 +1,6 @@
-//! Smoke test of the benchmark suite: one short run of every part (round trip, ddsperf if
-//! installed, the gait -> spine -> consumer chain at 200 and 500 Hz, RSS/CPU, loop jitter)
-//! must finish and print sane numbers. No timing thresholds: the machine is shared, so
+//! Smoke test of the benchmark suite: one short run of every part (round trip with the pong
+//! in a task and as a listener, ddsperf if installed, the gait -> spine -> consumer chain at
+//! 200 and 500 Hz, RSS/CPU, loop jitter) must finish and print sane numbers. No timing thresholds: the machine is shared, so
 //! this only keeps the benchmark from rotting; `launch-scripts/bench-latency.sh` measures.
 
 use std::collections::BTreeMap;
@@ -80,6 +80,8 @@ fn quick_suite_prints_sane_numbers() {
         "rtt_p50_us",
         "rtt_p99_us",
         "rtt_n",
+        "listener_rtt_p50_us",
+        "listener_rtt_n",
         "chain_p50_us_200hz",
         "chain_p99_us_500hz",
         "chain_n_200hz",
@@ -104,9 +106,11 @@ fn quick_suite_prints_sane_numbers() {
     };
     counted("cpu_pct_gait_200hz");
     counted("cpu_us_per_msg");
+    counted("listener_cpu_us_per_msg");
     if ddsperf_installed() {
         positive("ddsperf_rtt_p50_us");
         positive("rtt_p50_ratio");
+        positive("listener_rtt_p50_ratio");
         counted("ddsperf_cpu_us_per_msg");
     } else {
         eprintln!("ddsperf not installed (apt-get install cyclonedds-tools): its part was skipped");
