@@ -13,6 +13,8 @@ from pathlib import Path
 DEFAULT_KEYS = [
     "cpu_us_per_msg", "ddsperf_cpu_us_per_msg", "cpu_ratio",
     "rtt_p50_us", "rtt_p99_us", "rtt_p50_ratio", "rtt_p99_ratio",
+    "listener_cpu_us_per_msg", "listener_cpu_ratio", "listener_rtt_p50_us",
+    "listener_rtt_p99_us", "listener_rtt_p50_ratio", "listener_rtt_p99_ratio",
     "cpu_pct_gait_200hz", "cpu_pct_gait_500hz", "cpu_pct_spine_200hz",
     "cpu_pct_consumer_200hz", "chain_p99_us_200hz", "chain_p99_us_500hz",
     "max_rss_mb", "lost", "load1_start",
@@ -51,15 +53,15 @@ def main():
         sys.exit("no complete round")
     print(f"{'key':26} {'before':>10} {'after':>10} {'ratio':>6}  (medians of {len(pairs)} rounds; "
           "ratio = median of per-round after/before)")
+    def med(values):
+        return f"{statistics.median(values):10.2f}" if values else f"{'-':>10}"
+
     for key in keys:
-        rows = [(b[key], a[key]) for b, a in pairs if key in b and key in a]
-        if not rows:
-            print(f"{key:26} {'-':>10} {'-':>10}")
-            continue
-        ratios = [a / b for b, a in rows if b]
+        before = [b[key] for b, _ in pairs if key in b]
+        after = [a[key] for _, a in pairs if key in a]
+        ratios = [a[key] / b[key] for b, a in pairs if key in b and key in a and b[key]]
         ratio = f"{statistics.median(ratios):6.2f}" if ratios else "     -"
-        print(f"{key:26} {statistics.median(b for b, _ in rows):10.2f} "
-              f"{statistics.median(a for _, a in rows):10.2f} {ratio}")
+        print(f"{key:26} {med(before)} {med(after)} {ratio}")
 
 
 if __name__ == "__main__":

@@ -91,6 +91,9 @@ enum Cmd {
     Ping {
         #[arg(long, value_enum, default_value_t = QosKind::BestEffort)]
         qos: QosKind,
+        /// Where each echo is timed.
+        #[arg(long, value_enum, default_value_t = pingpong::Handler::Task)]
+        handler: pingpong::Handler,
         #[arg(long, default_value_t = 500.0)]
         rate: f64,
         /// Seconds after the first echo that are not counted.
@@ -211,11 +214,20 @@ async fn run_node(cli: Cli) -> Result<()> {
         Cmd::Pong { qos, handler } => pingpong::pong(&cli.node, qos, handler).await,
         Cmd::Ping {
             qos,
+            handler,
             rate,
             warmup,
             duration,
         } => {
-            let r = pingpong::ping(&cli.node, qos, rate, secs(warmup)?, secs(duration)?).await?;
+            let r = pingpong::ping(
+                &cli.node,
+                qos,
+                handler,
+                rate,
+                secs(warmup)?,
+                secs(duration)?,
+            )
+            .await?;
             let rss = procstat::peak_rss_mb(std::process::id()).unwrap_or(f64::NAN);
             println!(
                 "{} sent={} lost={} rss_mb={rss:.1}",

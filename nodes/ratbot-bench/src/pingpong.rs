@@ -110,10 +110,69 @@ pub struct PingResult {
     pub lost: u64,
 }
 
-/// Pings at `hz` for `duration` after the first echo (plus `warmup`, not counted).
+/// Send instants by sequence number; a ring large enough for any sane rate x timeout.
+const RING: usize = 1 << 14;
+
+/// What the ping knows of its pings and their echoes.
+struct Echoes {
+    sent_at: Vec<Option<Instant>>,
+    /// Last sequence number sent.
+    seq: u64,
+    first_echo: Option<Instant>,
+    /// Echoes of pings after this one are counted.
+    counting_from: Option<u64>,
+    rtts: Vec<Duration>,
+}
+
+impl Echoes {
+    fn new() -> Self {
+        Self {
+            sent_at: vec![None; RING],
+            seq: 0,
+            first_echo: None,
+            counting_from: None,
+            rtts: Vec::new(),
+        }
+    }
+
+    /// An echo arrived at `now`.
+    fn echo(&mut self, msg: &Imu, now: Instant) {
+        let s = msg.orientation.x;
+        if !(s.is_finite() && s >= 1.0 && s <= self.seq as f64) {
+            return; // not one of ours (or from an earlier run)
+        }
+        let s = s as u64;
+        let Some(t) = self.sent_at[(s as usize) % RING].take() else {
+            return;
+        };
+        self.first_echo.get_or_insert(now);
+        if self.counting_from.is_some_and(|c| s > c) {
+            self.rtts.push(now.duration_since(t));
+        }
+    }
+}
+
+fn lock(e: &std::sync::Mutex<Echoes>) -> std::sync::MutexGuard<'_, Echoes> {
+    e.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The next message, or never without a subscription (the listener has it).
+async fn recv_or_never(
+    sub: Option<&ratbot_node::TypedSubscription<Imu>>,
+) -> (Imu, ratbot_node::ros2_client::MessageInfo) {
+    match sub {
+        Some(sub) => sub.recv().await,
+        None => std::future::pending().await,
+    }
+}
+
+/// Pings at `hz` for `duration` after the first echo (plus `warmup`, not counted). With
+/// `Handler::Listener` the echoes are timed on rustdds's event-loop thread, as
+/// `ddsperf ping` times them in its listener.
 pub async fn ping(
     args: &NodeArgs,
     q: QosKind,
+    handler: Handler,
     hz: f64,
     warmup: Duration,
     duration: Duration,
@@ -125,61 +184,62 @@ pub async fn ping(
     let publ = node.publisher::<Imu>(PING_TOPIC, q.profile())?;
     let sub = node.subscription::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
-    // Send instants by sequence number; a ring large enough for any sane rate x timeout.
-    const RING: usize = 1 << 14;
-    let mut sent_at: Vec<Option<Instant>> = vec![None; RING];
+    let echoes = std::sync::Arc::new(std::sync::Mutex::new(Echoes::new()));
+    let (sub, listener) = match handler {
+        Handler::Task => (Some(sub), None),
+        Handler::Listener => {
+            let e = std::sync::Arc::clone(&echoes);
+            let listener = sub.listen(move |msg, _| {
+                let now = Instant::now();
+                lock(&e).echo(&msg, now);
+            });
+            (None, Some(listener))
+        }
+    };
     let mut rate = Rate::new(hz);
-    let mut seq = 0u64;
-    let mut first_echo: Option<Instant> = None;
-    let mut counting_from: Option<u64> = None;
     let mut sent_counted = 0u64;
-    let mut rtts = Vec::new();
     let give_up = Instant::now() + Duration::from_secs(20) + warmup + duration;
     loop {
         tokio::select! {
             _ = shutdown.wait() => break,
             _ = rate.tick() => {
                 let now = Instant::now();
-                if let Some(t0) = first_echo {
+                let mut e = lock(&echoes);
+                if let Some(t0) = e.first_echo {
                     let since = now.duration_since(t0);
                     if since >= warmup + duration {
                         println!("{}", crate::cpu::WINDOW_END);
                         break;
                     }
-                    if since >= warmup && counting_from.is_none() {
-                        counting_from = Some(seq);
+                    if since >= warmup && e.counting_from.is_none() {
+                        e.counting_from = Some(e.seq);
                         // The suite samples the pong's CPU on these lines.
                         println!("{}", crate::cpu::WINDOW_START);
                     }
                 } else if now > give_up {
                     anyhow::bail!("no echo from bench_pong within 20 s");
                 }
-                seq += 1;
-                sent_at[(seq as usize) % RING] = Some(Instant::now());
-                if let Err(e) = publ.publish(imu_sample(seq)) {
-                    tracing::warn!("{e}");
-                }
-                if counting_from.is_some() {
+                e.seq += 1;
+                let seq = e.seq;
+                e.sent_at[(seq as usize) % RING] = Some(Instant::now());
+                if e.counting_from.is_some() {
                     sent_counted += 1;
                 }
+                // Not under the lock: a listener may be timing an echo meanwhile.
+                drop(e);
+                if let Err(err) = publ.publish(imu_sample(seq)) {
+                    tracing::warn!("{err}");
+                }
             }
-            (msg, _) = sub.recv() => {
-                let now = Instant::now();
-                let s = msg.orientation.x;
-                if !(s.is_finite() && s >= 1.0 && s <= seq as f64) {
-                    continue; // not one of ours (or from an earlier run)
-                }
-                let s = s as u64;
-                let Some(t) = sent_at[(s as usize) % RING].take() else { continue };
-                first_echo.get_or_insert(now);
-                if counting_from.is_some_and(|c| s > c) {
-                    rtts.push(now.duration_since(t));
-                }
+            (msg, _) = recv_or_never(sub.as_ref()) => {
+                lock(&echoes).echo(&msg, Instant::now());
             }
         }
     }
+    drop(listener);
     drop((publ, sub));
     node.close().await;
+    let rtts = std::mem::take(&mut lock(&echoes).rtts);
     let rtt = Summary::of(&rtts);
     Ok(PingResult {
         rtt,

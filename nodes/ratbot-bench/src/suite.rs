@@ -84,8 +84,8 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     m.insert("load1_start".into(), load1());
     let mut rss: Vec<f64> = Vec::new();
 
-    // 1. Round trip through the node runtime: the pong handling pings in its task (the
-    // unprefixed keys), then on rustdds's event-loop thread (`listener_` keys).
+    // 1. Round trip through the node runtime: ping and pong handling samples in their
+    // tasks (the unprefixed keys), then on rustdds's event-loop threads (`listener_` keys).
     let launch = Launch {
         bin_dir: &o.bin_dir,
         domain: o.domain,
@@ -141,8 +141,8 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     Ok(m)
 }
 
-/// One ping/pong run, the pong's `--handler` as given: the ping's keys and the pong's
-/// CPU over the ping's window. The pong's and the ping's RSS go to `rss`.
+/// One ping/pong run, both with `--handler` as given: the ping's keys and the pong's CPU
+/// over the ping's window. The pong's and the ping's RSS go to `rss`.
 fn run_pingpong(
     o: &SuiteOpts,
     launch: &Launch,
@@ -165,6 +165,8 @@ fn run_pingpong(
             "ping",
             "--qos",
             qos,
+            "--handler",
+            handler,
             "--rate",
             "500",
             "--warmup",
