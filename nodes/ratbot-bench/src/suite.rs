@@ -91,9 +91,9 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
         domain: o.domain,
         rt,
     };
-    let (task, pong_cpu) = run_pingpong(o, &launch, rt, "task", &mut rss)?;
+    let (task, pong_cpu) = run_pingpong(o, &launch, "task", &mut rss)?;
     m.extend(task);
-    let (listener, listener_cpu) = run_pingpong(o, &launch, rt, "listener", &mut rss)?;
+    let (listener, listener_cpu) = run_pingpong(o, &launch, "listener", &mut rss)?;
     m.extend(
         listener
             .into_iter()
@@ -146,7 +146,6 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
 fn run_pingpong(
     o: &SuiteOpts,
     launch: &Launch,
-    rt: Option<u8>,
     handler: &str,
     rss: &mut Vec<f64>,
 ) -> Result<(Metrics, cpu::Window)> {
@@ -177,7 +176,7 @@ fn run_pingpong(
     )?;
     let ping_pid = ping.pid();
     let (out, pong_cpu) = cpu::follow_ping(&mut ping, pong.pid())?;
-    check_policy("pong", pong.pid(), rt)?;
+    check_policy("pong", pong.pid(), launch.rt)?;
     rss.extend(procstat::peak_rss_mb(pong.pid()).ok());
     pong.stop();
     let text = String::from_utf8_lossy(&out.stdout);
