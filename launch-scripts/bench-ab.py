@@ -15,6 +15,8 @@ DEFAULT_KEYS = [
     "rtt_p50_us", "rtt_p99_us", "rtt_p50_ratio", "rtt_p99_ratio",
     "listener_cpu_us_per_msg", "listener_cpu_ratio", "listener_rtt_p50_us",
     "listener_rtt_p99_us", "listener_rtt_p50_ratio", "listener_rtt_p99_ratio",
+    "inline_cpu_us_per_msg", "inline_cpu_ratio", "inline_rtt_p50_us",
+    "inline_rtt_p99_us", "inline_rtt_p50_ratio", "inline_rtt_p99_ratio",
     "cpu_pct_gait_200hz", "cpu_pct_gait_500hz", "cpu_pct_spine_200hz",
     "cpu_pct_consumer_200hz", "chain_p99_us_200hz", "chain_p99_us_500hz",
     "max_rss_mb", "lost", "load1_start",

@@ -63,6 +63,9 @@ pub enum Handler {
     /// On rustdds's event-loop thread (`TypedSubscription::listen`), as `ddsperf pong`'s
     /// listener does: no hand-off per message.
     Listener,
+    /// The task's loop as a `ratbot_node::inline` task, polled where it is woken: on
+    /// rustdds's event-loop thread for a sample.
+    Inline,
 }
 
 /// Echoes every ping back until shutdown.
@@ -96,6 +99,22 @@ pub async fn pong(args: &NodeArgs, q: QosKind, handler: Handler) -> Result<()> {
             });
             shutdown.wait().await;
             drop(listener);
+        }
+        Handler::Inline => {
+            ratbot_node::inline::spawn(async move {
+                loop {
+                    tokio::select! {
+                        _ = shutdown.wait() => break,
+                        (msg, _) = sub.recv() => {
+                            if let Err(e) = publ.publish(msg) {
+                                tracing::warn!("{e}");
+                            }
+                        }
+                    }
+                }
+                drop((sub, publ));
+            })
+            .await?;
         }
     }
     node.close().await;
@@ -168,7 +187,8 @@ async fn recv_or_never(
 
 /// Pings at `hz` for `duration` after the first echo (plus `warmup`, not counted). With
 /// `Handler::Listener` the echoes are timed on rustdds's event-loop thread, as
-/// `ddsperf ping` times them in its listener.
+/// `ddsperf ping` times them in its listener; with `Handler::Inline` there too, by a
+/// receive loop polled where it is woken.
 pub async fn ping(
     args: &NodeArgs,
     q: QosKind,
@@ -185,15 +205,26 @@ pub async fn ping(
     let sub = node.subscription::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
     let echoes = std::sync::Arc::new(std::sync::Mutex::new(Echoes::new()));
-    let (sub, listener) = match handler {
-        Handler::Task => (Some(sub), None),
+    let (sub, listener, inline) = match handler {
+        Handler::Task => (Some(sub), None, None),
         Handler::Listener => {
             let e = std::sync::Arc::clone(&echoes);
             let listener = sub.listen(move |msg, _| {
                 let now = Instant::now();
                 lock(&e).echo(&msg, now);
             });
-            (None, Some(listener))
+            (None, Some(listener), None)
+        }
+        Handler::Inline => {
+            let e = std::sync::Arc::clone(&echoes);
+            let task = ratbot_node::inline::spawn(async move {
+                loop {
+                    let (msg, _) = sub.recv().await;
+                    let now = Instant::now();
+                    lock(&e).echo(&msg, now);
+                }
+            });
+            (None, None, Some(task))
         }
     };
     let mut rate = Rate::new(hz);
@@ -237,6 +268,9 @@ pub async fn ping(
         }
     }
     drop(listener);
+    if let Some(task) = inline {
+        task.abort();
+    }
     drop((publ, sub));
     node.close().await;
     let rtts = std::mem::take(&mut lock(&echoes).rtts);

@@ -78,27 +78,34 @@ fn run_once(o: &SuiteOpts) -> Result<Metrics> {
     Ok(m)
 }
 
+/// The ping/pong passes, by `--handler`, and their keys' prefixes: the task pair, as
+/// every ratbot node reads its topics (unprefixed, comparable with every earlier run);
+/// both ends on rustdds's event-loop thread, as ddsperf's listeners; the task's loop as
+/// inline tasks, polled where they are woken.
+const HANDLERS: [(&str, &str); 3] = [
+    ("task", ""),
+    ("listener", "listener_"),
+    ("inline", "inline_"),
+];
+
 /// Every part once, all processes at normal priority (`rt: None`) or SCHED_FIFO `rt`.
 fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     let mut m = Metrics::new();
     m.insert("load1_start".into(), load1());
     let mut rss: Vec<f64> = Vec::new();
 
-    // 1. Round trip through the node runtime: ping and pong handling samples in their
-    // tasks (the unprefixed keys), then on rustdds's event-loop threads (`listener_` keys).
+    // 1. Round trip through the node runtime, once per way of handling the samples.
     let launch = Launch {
         bin_dir: &o.bin_dir,
         domain: o.domain,
         rt,
     };
-    let (task, pong_cpu) = run_pingpong(o, &launch, "task", &mut rss)?;
-    m.extend(task);
-    let (listener, listener_cpu) = run_pingpong(o, &launch, "listener", &mut rss)?;
-    m.extend(
-        listener
-            .into_iter()
-            .map(|(k, v)| (format!("listener_{k}"), v)),
-    );
+    let mut pong_cpus = Vec::new();
+    for (handler, prefix) in HANDLERS {
+        let (pass, pong_cpu) = run_pingpong(o, &launch, handler, &mut rss)?;
+        m.extend(pass.into_iter().map(|(k, v)| (format!("{prefix}{k}"), v)));
+        pong_cpus.push((prefix, pong_cpu));
+    }
 
     // 2. ddsperf, same size and rate, same namespace.
     let mut ddsperf_cpu = None;
@@ -110,7 +117,7 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
                 m.insert("ddsperf_rtt_p90_us".into(), d.p90_us);
                 m.insert("ddsperf_rtt_p99_us".into(), d.p99_us);
                 m.insert("ddsperf_rtt_max_us".into(), d.max_us);
-                for prefix in ["", "listener_"] {
+                for (_, prefix) in HANDLERS {
                     if let Some(p50) = m.get(&format!("{prefix}rtt_p50_us")).copied() {
                         m.insert(format!("{prefix}rtt_p50_ratio"), p50 / d.p50_us);
                     }
@@ -125,8 +132,9 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
         }
     }
 
-    cpu::insert(&mut m, "", &pong_cpu, ddsperf_cpu.as_ref());
-    cpu::insert(&mut m, "listener_", &listener_cpu, ddsperf_cpu.as_ref());
+    for (prefix, pong_cpu) in &pong_cpus {
+        cpu::insert(&mut m, prefix, pong_cpu, ddsperf_cpu.as_ref());
+    }
 
     // 3. The chain at each rate.
     for &hz in &o.rates {

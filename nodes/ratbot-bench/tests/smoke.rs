@@ -82,6 +82,8 @@ fn quick_suite_prints_sane_numbers() {
         "rtt_n",
         "listener_rtt_p50_us",
         "listener_rtt_n",
+        "inline_rtt_p50_us",
+        "inline_rtt_n",
         "chain_p50_us_200hz",
         "chain_p99_us_500hz",
         "chain_n_200hz",
@@ -107,10 +109,12 @@ fn quick_suite_prints_sane_numbers() {
     counted("cpu_pct_gait_200hz");
     counted("cpu_us_per_msg");
     counted("listener_cpu_us_per_msg");
+    counted("inline_cpu_us_per_msg");
     if ddsperf_installed() {
         positive("ddsperf_rtt_p50_us");
         positive("rtt_p50_ratio");
         positive("listener_rtt_p50_ratio");
+        positive("inline_rtt_p50_ratio");
         counted("ddsperf_cpu_us_per_msg");
     } else {
         eprintln!("ddsperf not installed (apt-get install cyclonedds-tools): its part was skipped");

@@ -8,6 +8,7 @@
 //! - [`params`]: typed parameter declarations, validation, change notifications.
 //! - [`pubsub`]: typed publishers, subscriptions that survive undecodable samples.
 //! - [`listener`]: a subscription handled on the thread that received it (no hand-off).
+//! - [`inline`]: a task polled on the thread that wakes it (an async loop, no hand-off).
 //! - [`rosout`]: `tracing` to stderr and `/rosout`.
 //! - [`diagnostics`]: `/diagnostics` helper.
 //! - [`shutdown`]: SIGINT/SIGTERM token.
@@ -23,6 +24,7 @@ pub mod context;
 pub mod device;
 pub mod diagnostics;
 pub mod error;
+pub mod inline;
 pub mod listener;
 pub mod names;
 pub mod node;
@@ -42,6 +44,7 @@ pub use context::DdsConfig;
 pub use device::{Backoff, Device, DeviceLink, DeviceThread};
 pub use diagnostics::{Diagnostics, Status};
 pub use error::{NodeError, Result};
+pub use inline::{InlineError, InlineTask};
 pub use listener::Listener;
 pub use names::{NodeArgs, parse_cli};
 pub use node::{NodeBuilder, RatNode};

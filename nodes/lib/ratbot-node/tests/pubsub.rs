@@ -375,3 +375,125 @@ async fn listener_handles_samples_on_the_dds_thread() {
     tokio::time::sleep(Duration::from_millis(500)).await;
     assert_eq!(count(&seen), 100, "handled after the listener was dropped");
 }
+
+/// An inline task is polled where it is woken: after a timer on the runtime's thread,
+/// after a sample on rustdds's event-loop thread (no hand-off); it publishes from there,
+/// uses the runtime's context, and gives its output, its panic or its abort to its handle.
+#[tokio::test]
+async fn inline_task_runs_where_it_is_woken() {
+    use ratbot_node::{InlineError, inline};
+    require_netns();
+    let thread = || std::thread::current().name().unwrap_or("").to_string();
+    let runtime_thread = thread();
+    let mut a = node("inline_talker", domains::PUBSUB_INLINE);
+    let mut b = node("inline_echo", domains::PUBSUB_INLINE);
+    let p = a
+        .publisher_typed::<Good>("/to_inline", good_type(), qos::reliable())
+        .unwrap();
+    let echoes = a
+        .subscription_typed::<Good>("/from_inline", good_type(), qos::reliable())
+        .unwrap();
+    let echo = b
+        .publisher_typed::<Good>("/from_inline", good_type(), qos::reliable())
+        .unwrap();
+    let sub = b
+        .subscription_typed::<Good>("/to_inline", good_type(), qos::reliable())
+        .unwrap();
+    let first = publish_until_received(&p, &sub, |i| Good {
+        seq: i,
+        sent_ns: 0,
+        text: "hello".into(),
+    })
+    .await;
+    assert_eq!(first.text, "hello");
+    let back = publish_until_received(&echo, &echoes, |i| Good {
+        seq: i,
+        sent_ns: 0,
+        text: "back".into(),
+    })
+    .await;
+    assert_eq!(back.text, "back");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    while sub.try_recv().is_some() {}
+    while echoes.try_recv().is_some() {}
+
+    let (ready_tx, ready) = tokio::sync::oneshot::channel();
+    let task = inline::spawn(async move {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        let after_timer = thread();
+        let _ = ready_tx.send(());
+        let mut seen = Vec::new();
+        while seen.len() < 100 {
+            let (m, _) = sub.recv().await;
+            seen.push((m.seq, thread()));
+            echo.publish(m).expect("publish from the inline task");
+        }
+        // The runtime's context: a task spawned from here runs on the runtime.
+        let spawned = tokio::spawn(async move { thread() }).await.expect("join");
+        (after_timer, seen, spawned)
+    });
+    ready.await.expect("the inline task went past its timer");
+    // Read the echoes as they come: an unread subscription keeps only its latest ones.
+    let collector = tokio::spawn(async move {
+        let mut got = Vec::new();
+        while got.len() < 100 {
+            match tokio::time::timeout(Duration::from_secs(5), echoes.recv()).await {
+                Ok((m, _)) => got.push(m.seq),
+                Err(_) => break,
+            }
+        }
+        got
+    });
+    for seq in 1000..1100u64 {
+        p.publish(Good {
+            seq,
+            sent_ns: 0,
+            text: "x".into(),
+        })
+        .unwrap();
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    let (after_timer, seen, spawned) = tokio::time::timeout(Duration::from_secs(10), task)
+        .await
+        .expect("the inline task did not see 100 samples in 10 s")
+        .expect("the inline task failed");
+    assert_eq!(
+        after_timer, runtime_thread,
+        "a timer wakes it on the runtime's thread"
+    );
+    assert_eq!(spawned, runtime_thread);
+    let seqs: Vec<u64> = seen.iter().map(|(s, _)| *s).collect();
+    assert_eq!(
+        seqs,
+        (1000..1100).collect::<Vec<_>>(),
+        "in order, each once"
+    );
+    for (seq, thread) in &seen {
+        assert!(
+            thread.starts_with("RustDDS Participant"),
+            "sample {seq} handled on thread {thread:?}, not rustdds's event loop"
+        );
+    }
+    let echoed = collector.await.expect("echo collector");
+    assert_eq!(
+        echoed,
+        (1000..1100).collect::<Vec<_>>(),
+        "every echo, in order"
+    );
+
+    let panicking = inline::spawn(async {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        panic!("an inline task panic on purpose");
+    });
+    assert_eq!(panicking.await.err(), Some(InlineError::Panicked));
+    let forever = inline::spawn(std::future::pending::<()>());
+    assert!(!forever.is_finished());
+    forever.abort();
+    assert!(forever.is_finished());
+    assert_eq!(forever.await.err(), Some(InlineError::Aborted));
+    assert_eq!(
+        inline::spawn(async { 7 }).await,
+        Ok(7),
+        "ready at the first poll"
+    );
+}

@@ -64,6 +64,7 @@ domains! {
     PUBSUB_GARBAGE = 102, 1;
     PUBSUB_PARAM_SERVICE = 103, 1;
     PUBSUB_LISTENER = 104, 1;
+    PUBSUB_INLINE = 105, 1;
     // nodes/lib/ratbot-node/tests/rosout_diag.rs
     ROSOUT_DIAG = 111, 1;
     // nodes/lib/ratbot-node/tests/realtime.rs

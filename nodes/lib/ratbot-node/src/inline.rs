@@ -1,0 +1,176 @@
+//! A task polled on the thread that wakes it: an async loop with a listener's cost.
+//!
+//! A task on the node's tokio runtime that waits for a sample is woken by rustdds's
+//! event-loop thread, which writes tokio's eventfd and wakes the node's thread (often on
+//! the other, idle, CPU): a hand-off per sample. An [`InlineTask`] has no runtime of its
+//! own: its waker polls it right where it is woken. A sample wakes it on the event-loop
+//! thread, so a loop that answers each sample at once pays what a
+//! [`Listener`](crate::Listener) pays; a timer, a signal or a channel wakes it on the
+//! runtime's thread, as before. It is polled inside the runtime's context
+//! (`Handle::enter`), so tokio's timers, channels and `tokio::spawn` work in it.
+//!
+//! While it runs on the event-loop thread it holds up the whole participant's DDS
+//! traffic, as a listener handler does: every step between two `.await`s must be short
+//! and must never block (no blocking I/O, no locks held by slow code, no publish on a
+//! reliable KeepAll topic whose window can fill, since its acknowledgements need this
+//! same thread), and it must not spin on `tokio::task::yield_now`, which re-polls at
+//! once outside a runtime thread.
+
+use std::{
+    future::Future,
+    panic::{AssertUnwindSafe, catch_unwind},
+    pin::Pin,
+    sync::{
+        Arc, Mutex, MutexGuard, TryLockError,
+        atomic::{AtomicBool, Ordering},
+    },
+    task::{Context, Poll, Wake, Waker},
+};
+
+use tokio::{runtime::Handle, sync::oneshot};
+
+type BoxedTask = Pin<Box<dyn Future<Output = ()> + Send>>;
+
+/// How an [`InlineTask`] ended without its output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum InlineError {
+    #[error("inline task panicked")]
+    Panicked,
+    #[error("inline task was aborted")]
+    Aborted,
+}
+
+/// Starts `future` as an inline task (module docs) and polls it once on this thread.
+/// Like `tokio::spawn`, it must be called from within a tokio runtime; dropping the
+/// handle detaches the task, [`InlineTask::abort`] drops it.
+///
+/// # Panics
+///
+/// Outside a tokio runtime.
+pub fn spawn<F>(future: F) -> InlineTask<F::Output>
+where
+    F: Future + Send + 'static,
+    F::Output: Send + 'static,
+{
+    let (tx, output) = oneshot::channel();
+    let task: BoxedTask = Box::pin(async move {
+        let out = future.await;
+        let _ = tx.send(out); // nobody waiting is fine: the task was detached
+    });
+    let inner = Arc::new(Inner {
+        state: Mutex::new(State {
+            task: Some(task),
+            ended: None,
+        }),
+        pending: AtomicBool::new(false),
+        runtime: Handle::current(),
+    });
+    Inner::run(&inner);
+    InlineTask { inner, output }
+}
+
+/// The handle of an inline task: awaiting it gives the task's output.
+pub struct InlineTask<T> {
+    inner: Arc<Inner>,
+    output: oneshot::Receiver<T>,
+}
+
+impl<T> InlineTask<T> {
+    /// Drops the task's future; a poll under way on another thread ends first.
+    pub fn abort(&self) {
+        let mut state = lock(&self.inner.state);
+        if state.task.take().is_some() {
+            state.ended.get_or_insert(InlineError::Aborted);
+        }
+    }
+
+    /// Whether the task has ended (finished, panicked or aborted).
+    pub fn is_finished(&self) -> bool {
+        lock(&self.inner.state).task.is_none()
+    }
+}
+
+impl<T> Future for InlineTask<T> {
+    type Output = Result<T, InlineError>;
+
+    fn poll(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<Self::Output> {
+        match Pin::new(&mut self.output).poll(cx) {
+            Poll::Ready(Ok(out)) => Poll::Ready(Ok(out)),
+            // The sender went with the future: it panicked or was aborted.
+            Poll::Ready(Err(_)) => Poll::Ready(Err(lock(&self.inner.state)
+                .ended
+                .unwrap_or(InlineError::Aborted))),
+            Poll::Pending => Poll::Pending,
+        }
+    }
+}
+
+struct Inner {
+    state: Mutex<State>,
+    /// Set by every wake-up; whoever holds `state` polls until it stays clear, so a
+    /// wake-up that finds the lock taken is never lost.
+    pending: AtomicBool,
+    runtime: Handle,
+}
+
+struct State {
+    /// `None` once the task finished, panicked or was aborted.
+    task: Option<BoxedTask>,
+    ended: Option<InlineError>,
+}
+
+impl Wake for Inner {
+    fn wake(self: Arc<Self>) {
+        Self::run(&self);
+    }
+
+    fn wake_by_ref(self: &Arc<Self>) {
+        Self::run(self);
+    }
+}
+
+impl Inner {
+    fn run(this: &Arc<Self>) {
+        this.pending.store(true, Ordering::SeqCst);
+        loop {
+            let mut state = match this.state.try_lock() {
+                Ok(state) => state,
+                Err(TryLockError::Poisoned(p)) => p.into_inner(),
+                // The holder sees `pending` before it lets go.
+                Err(TryLockError::WouldBlock) => return,
+            };
+            while this.pending.swap(false, Ordering::SeqCst) {
+                state.poll_once(this);
+            }
+            drop(state);
+            if !this.pending.load(Ordering::SeqCst) {
+                return;
+            }
+        }
+    }
+}
+
+impl State {
+    fn poll_once(&mut self, inner: &Arc<Inner>) {
+        let Some(task) = self.task.as_mut() else {
+            return;
+        };
+        let _context = inner.runtime.enter();
+        let waker = Waker::from(Arc::clone(inner));
+        let mut cx = Context::from_waker(&waker);
+        // A panic must not unwind into whoever woke us: rustdds's event loop would stop.
+        match catch_unwind(AssertUnwindSafe(|| task.as_mut().poll(&mut cx))) {
+            Ok(Poll::Pending) => {}
+            Ok(Poll::Ready(())) => self.task = None,
+            Err(_) => {
+                self.task = None;
+                self.ended = Some(InlineError::Panicked);
+                tracing::error!("inline task panicked; it is dropped");
+            }
+        }
+    }
+}
+
+fn lock(m: &Mutex<State>) -> MutexGuard<'_, State> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
