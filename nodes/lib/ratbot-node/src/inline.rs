@@ -63,6 +63,7 @@ where
             ended: None,
         }),
         pending: AtomicBool::new(false),
+        aborted: AtomicBool::new(false),
         runtime: Handle::current(),
     });
     Inner::run(&inner);
@@ -76,17 +77,21 @@ pub struct InlineTask<T> {
 }
 
 impl<T> InlineTask<T> {
-    /// Drops the task's future; a poll under way on another thread ends first.
+    /// Drops the task's future: now, or when a poll under way ends (never waits for
+    /// one, so the task may abort itself).
     pub fn abort(&self) {
-        let mut state = lock(&self.inner.state);
-        if state.task.take().is_some() {
-            state.ended.get_or_insert(InlineError::Aborted);
-        }
+        self.inner.aborted.store(true, Ordering::SeqCst);
+        Inner::run(&self.inner);
     }
 
-    /// Whether the task has ended (finished, panicked or aborted).
+    /// Whether the task has ended (finished, panicked or aborted); not while it is
+    /// being polled.
     pub fn is_finished(&self) -> bool {
-        lock(&self.inner.state).task.is_none()
+        match self.inner.state.try_lock() {
+            Ok(state) => state.task.is_none(),
+            Err(TryLockError::Poisoned(p)) => p.into_inner().task.is_none(),
+            Err(TryLockError::WouldBlock) => false,
+        }
     }
 }
 
@@ -110,6 +115,8 @@ struct Inner {
     /// Set by every wake-up; whoever holds `state` polls until it stays clear, so a
     /// wake-up that finds the lock taken is never lost.
     pending: AtomicBool,
+    /// Set by [`InlineTask::abort`]; the next poll drops the future instead.
+    aborted: AtomicBool,
     runtime: Handle,
 }
 
@@ -152,6 +159,9 @@ impl Inner {
 
 impl State {
     fn poll_once(&mut self, inner: &Arc<Inner>) {
+        if inner.aborted.load(Ordering::SeqCst) && self.task.take().is_some() {
+            self.ended = Some(InlineError::Aborted);
+        }
         let Some(task) = self.task.as_mut() else {
             return;
         };

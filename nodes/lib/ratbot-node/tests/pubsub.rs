@@ -496,4 +496,21 @@ async fn inline_task_runs_where_it_is_woken() {
         Ok(7),
         "ready at the first poll"
     );
+    // A task that aborts itself mid-poll neither deadlocks nor runs on.
+    type Slot = std::sync::Arc<std::sync::Mutex<Option<ratbot_node::InlineTask<()>>>>;
+    let slot: Slot = Slot::default();
+    let its_slot = std::sync::Arc::clone(&slot);
+    let suicidal = inline::spawn(async move {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        if let Some(me) = its_slot.lock().unwrap().as_ref() {
+            me.abort();
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        panic!("ran on after aborting itself");
+    });
+    *slot.lock().unwrap() = Some(suicidal);
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let suicidal = slot.lock().unwrap().take().expect("handle");
+    assert!(suicidal.is_finished());
+    assert_eq!(suicidal.await.err(), Some(InlineError::Aborted));
 }
