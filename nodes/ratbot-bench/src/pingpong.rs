@@ -78,19 +78,7 @@ pub async fn pong(args: &NodeArgs, q: QosKind, handler: Handler) -> Result<()> {
     let publ = node.publisher::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
     match handler {
-        Handler::Task => {
-            loop {
-                tokio::select! {
-                    _ = shutdown.wait() => break,
-                    (msg, _) = sub.recv() => {
-                        if let Err(e) = publ.publish(msg) {
-                            tracing::warn!("{e}");
-                        }
-                    }
-                }
-            }
-            drop((sub, publ));
-        }
+        Handler::Task => echo_until_shutdown(shutdown, sub, publ).await,
         Handler::Listener => {
             let listener = sub.listen(move |msg, _| {
                 if let Err(e) = publ.publish(msg) {
@@ -101,24 +89,29 @@ pub async fn pong(args: &NodeArgs, q: QosKind, handler: Handler) -> Result<()> {
             drop(listener);
         }
         Handler::Inline => {
-            ratbot_node::inline::spawn(async move {
-                loop {
-                    tokio::select! {
-                        _ = shutdown.wait() => break,
-                        (msg, _) = sub.recv() => {
-                            if let Err(e) = publ.publish(msg) {
-                                tracing::warn!("{e}");
-                            }
-                        }
-                    }
-                }
-                drop((sub, publ));
-            })
-            .await?;
+            ratbot_node::inline::spawn(echo_until_shutdown(shutdown, sub, publ)).await?;
         }
     }
     node.close().await;
     Ok(())
+}
+
+/// The pong's loop, in the node's task or as an inline task.
+async fn echo_until_shutdown(
+    shutdown: Shutdown,
+    sub: ratbot_node::TypedSubscription<Imu>,
+    publ: ratbot_node::TypedPublisher<Imu>,
+) {
+    loop {
+        tokio::select! {
+            _ = shutdown.wait() => break,
+            (msg, _) = sub.recv() => {
+                if let Err(e) = publ.publish(msg) {
+                    tracing::warn!("{e}");
+                }
+            }
+        }
+    }
 }
 
 /// What `ping` measured.

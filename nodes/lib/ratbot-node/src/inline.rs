@@ -21,13 +21,15 @@ use std::{
     panic::{AssertUnwindSafe, catch_unwind},
     pin::Pin,
     sync::{
-        Arc, Mutex, MutexGuard, TryLockError,
+        Arc,
         atomic::{AtomicBool, Ordering},
     },
     task::{Context, Poll, Wake, Waker},
 };
 
 use tokio::{runtime::Handle, sync::oneshot};
+
+use crate::exclusive::Exclusive;
 
 type BoxedTask = Pin<Box<dyn Future<Output = ()> + Send>>;
 
@@ -58,11 +60,10 @@ where
         let _ = tx.send(out); // nobody waiting is fine: the task was detached
     });
     let inner = Arc::new(Inner {
-        state: Mutex::new(State {
+        state: Exclusive::new(State {
             task: Some(task),
             ended: None,
         }),
-        pending: AtomicBool::new(false),
         aborted: AtomicBool::new(false),
         runtime: Handle::current(),
     });
@@ -87,11 +88,10 @@ impl<T> InlineTask<T> {
     /// Whether the task has ended (finished, panicked or aborted); not while it is
     /// being polled.
     pub fn is_finished(&self) -> bool {
-        match self.inner.state.try_lock() {
-            Ok(state) => state.task.is_none(),
-            Err(TryLockError::Poisoned(p)) => p.into_inner().task.is_none(),
-            Err(TryLockError::WouldBlock) => false,
-        }
+        self.inner
+            .state
+            .try_lock()
+            .is_some_and(|state| state.task.is_none())
     }
 }
 
@@ -102,7 +102,10 @@ impl<T> Future for InlineTask<T> {
         match Pin::new(&mut self.output).poll(cx) {
             Poll::Ready(Ok(out)) => Poll::Ready(Ok(out)),
             // The sender went with the future: it panicked or was aborted.
-            Poll::Ready(Err(_)) => Poll::Ready(Err(lock(&self.inner.state)
+            Poll::Ready(Err(_)) => Poll::Ready(Err(self
+                .inner
+                .state
+                .lock()
                 .ended
                 .unwrap_or(InlineError::Aborted))),
             Poll::Pending => Poll::Pending,
@@ -111,10 +114,7 @@ impl<T> Future for InlineTask<T> {
 }
 
 struct Inner {
-    state: Mutex<State>,
-    /// Set by every wake-up; whoever holds `state` polls until it stays clear, so a
-    /// wake-up that finds the lock taken is never lost.
-    pending: AtomicBool,
+    state: Exclusive<State>,
     /// Set by [`InlineTask::abort`]; the next poll drops the future instead.
     aborted: AtomicBool,
     runtime: Handle,
@@ -138,22 +138,7 @@ impl Wake for Inner {
 
 impl Inner {
     fn run(this: &Arc<Self>) {
-        this.pending.store(true, Ordering::SeqCst);
-        loop {
-            let mut state = match this.state.try_lock() {
-                Ok(state) => state,
-                Err(TryLockError::Poisoned(p)) => p.into_inner(),
-                // The holder sees `pending` before it lets go.
-                Err(TryLockError::WouldBlock) => return,
-            };
-            while this.pending.swap(false, Ordering::SeqCst) {
-                state.poll_once(this);
-            }
-            drop(state);
-            if !this.pending.load(Ordering::SeqCst) {
-                return;
-            }
-        }
+        this.state.run(|state| state.poll_once(this));
     }
 }
 
@@ -179,8 +164,4 @@ impl State {
             }
         }
     }
-}
-
-fn lock(m: &Mutex<State>) -> MutexGuard<'_, State> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
 }

@@ -24,6 +24,7 @@ pub mod context;
 pub mod device;
 pub mod diagnostics;
 pub mod error;
+mod exclusive;
 pub mod inline;
 pub mod listener;
 pub mod names;

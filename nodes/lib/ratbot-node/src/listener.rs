@@ -17,10 +17,7 @@
 use std::{
     panic::{AssertUnwindSafe, catch_unwind},
     pin::pin,
-    sync::{
-        Arc, Mutex, TryLockError,
-        atomic::{AtomicBool, Ordering},
-    },
+    sync::Arc,
     task::{Context, Poll, Wake, Waker},
 };
 
@@ -28,7 +25,7 @@ use futures::Stream;
 use ros2_client::MessageInfo;
 use serde::de::DeserializeOwned;
 
-use crate::pubsub::TypedSubscription;
+use crate::{exclusive::Exclusive, pubsub::TypedSubscription};
 
 type Handler<M> = Box<dyn FnMut(M, MessageInfo) + Send>;
 
@@ -39,10 +36,7 @@ pub struct Listener<M: DeserializeOwned + 'static> {
 }
 
 struct Inner<M: DeserializeOwned + 'static> {
-    state: Mutex<State<M>>,
-    /// Set by every wake-up; whoever holds `state` drains until it stays clear, so a
-    /// wake-up that finds the lock taken is never lost.
-    pending: AtomicBool,
+    state: Exclusive<State<M>>,
 }
 
 struct State<M: DeserializeOwned + 'static> {
@@ -59,12 +53,11 @@ impl<M: DeserializeOwned + Send + 'static> TypedSubscription<M> {
     /// called again for the next sample.
     pub fn listen(self, handler: impl FnMut(M, MessageInfo) + Send + 'static) -> Listener<M> {
         let inner = Arc::new(Inner {
-            state: Mutex::new(State {
+            state: Exclusive::new(State {
                 subscription: Some(self),
                 handler: Box::new(handler),
                 panics: 0,
             }),
-            pending: AtomicBool::new(false),
         });
         // Takes what is queued and leaves the waker with the reader.
         Inner::run(&inner);
@@ -80,7 +73,7 @@ impl<M: DeserializeOwned + Send + 'static> Listener<M> {
 
     /// How many times the handler panicked.
     pub fn handler_panics(&self) -> u64 {
-        lock(&self.inner.state).panics
+        self.inner.state.lock().panics
     }
 
     /// The ROS topic name.
@@ -89,7 +82,9 @@ impl<M: DeserializeOwned + Send + 'static> Listener<M> {
     }
 
     fn with_subscription<T: Default>(&self, f: impl FnOnce(&TypedSubscription<M>) -> T) -> T {
-        lock(&self.inner.state)
+        self.inner
+            .state
+            .lock()
             .subscription
             .as_ref()
             .map(f)
@@ -101,7 +96,7 @@ impl<M: DeserializeOwned + 'static> Drop for Listener<M> {
     fn drop(&mut self) {
         // The reader still holds our waker until rustdds drops it; without the
         // subscription a wake-up does nothing.
-        let subscription = lock(&self.inner.state).subscription.take();
+        let subscription = self.inner.state.lock().subscription.take();
         drop(subscription);
     }
 }
@@ -118,22 +113,7 @@ impl<M: DeserializeOwned + Send + 'static> Wake for Inner<M> {
 
 impl<M: DeserializeOwned + Send + 'static> Inner<M> {
     fn run(this: &Arc<Self>) {
-        this.pending.store(true, Ordering::SeqCst);
-        loop {
-            let mut state = match this.state.try_lock() {
-                Ok(state) => state,
-                Err(TryLockError::Poisoned(p)) => p.into_inner(),
-                // The holder sees `pending` before it lets go.
-                Err(TryLockError::WouldBlock) => return,
-            };
-            while this.pending.swap(false, Ordering::SeqCst) {
-                state.drain(this);
-            }
-            drop(state);
-            if !this.pending.load(Ordering::SeqCst) {
-                return;
-            }
-        }
+        this.state.run(|state| state.drain(this));
     }
 }
 
@@ -164,8 +144,4 @@ impl<M: DeserializeOwned + Send + 'static> State<M> {
             }
         }
     }
-}
-
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
 }
