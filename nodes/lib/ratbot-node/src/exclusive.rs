@@ -57,3 +57,75 @@ impl<S> Exclusive<S> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{
+        Arc, Barrier,
+        atomic::{AtomicU64, Ordering},
+    };
+
+    use super::Exclusive;
+
+    /// Every wake-up is followed by a step that sees it, though wake-ups race from many
+    /// threads and none waits for another's step: in each round all threads wake it at
+    /// once, and once all have returned, a step must have seen every wake-up.
+    #[test]
+    fn no_wake_up_is_lost() {
+        const THREADS: usize = 4;
+        const ROUNDS: usize = 2_000;
+        struct State {
+            seen: u64,
+            inside: bool,
+        }
+        let ex = Arc::new(Exclusive::new(State {
+            seen: 0,
+            inside: false,
+        }));
+        let requested = Arc::new(AtomicU64::new(0));
+        let barrier = Arc::new(Barrier::new(THREADS));
+        let lost = Arc::new(AtomicU64::new(0));
+        let threads: Vec<_> = (0..THREADS)
+            .map(|i| {
+                let (ex, requested, barrier, lost) = (
+                    Arc::clone(&ex),
+                    Arc::clone(&requested),
+                    Arc::clone(&barrier),
+                    Arc::clone(&lost),
+                );
+                std::thread::spawn(move || {
+                    for _ in 0..ROUNDS {
+                        barrier.wait();
+                        requested.fetch_add(1, Ordering::SeqCst);
+                        ex.run(|s| {
+                            assert!(!s.inside, "two steps at once");
+                            s.inside = true;
+                            s.seen = requested.load(Ordering::SeqCst);
+                            // Long enough that the other threads' wake-ups come in
+                            // while this step holds the state.
+                            for _ in 0..2_000 {
+                                std::hint::spin_loop();
+                            }
+                            s.inside = false;
+                        });
+                        barrier.wait();
+                        if i == 0 && ex.lock().seen != requested.load(Ordering::SeqCst) {
+                            lost.fetch_add(1, Ordering::SeqCst);
+                            // Catch up, so the next round starts even.
+                            let n = requested.load(Ordering::SeqCst);
+                            ex.lock().seen = n;
+                        }
+                    }
+                })
+            })
+            .collect();
+        for t in threads {
+            t.join().expect("thread");
+        }
+        assert_eq!(
+            lost.load(Ordering::SeqCst),
+            0,
+            "rounds whose last wake-up no step saw"
+        );
+    }
+}
