@@ -120,126 +120,118 @@ async fn main() -> Result<()> {
         "spine running"
     );
 
-    // An inline task (ratbot_node::inline): a sample wakes the loop on rustdds's
-    // event-loop thread, which answers it there, with no hand-off to this thread. Every
-    // step below is short and never blocks: the publishers are KeepLast, and the
-    // parameter mirror's updates go out at most every 100 ms.
-    let node = ratbot_node::inline::spawn(async move {
-        loop {
-            // Biased: shutdown, then gait states (each answered at once), then parameters and
-            // commands, so a flood of commands never delays an answer.
-            tokio::select! {
-                biased;
-                _ = shutdown.wait() => break,
-                (gs, _) = gait_states.recv() => match spine.on_gait_state(&gs) {
-                    Ok(step) => {
-                        if let Some(e) = &step.balance_error
-                            && let Some(held) = solve_errors.ready()
-                        {
-                            tracing::error!(held_back = held, "balance solve failed, aiming at R(t_b) = 0: {e}");
-                            let _ = diag.publish([Status::error("balance", &e.to_string())]);
-                        }
-                        answered += 1;
-                        if let Err(e) = state_pub.publish(step.state) {
-                            tracing::warn!("{e}");
-                        }
-                        if let Err(e) = joint_pub.publish(step.joint) {
-                            tracing::warn!("{e}");
-                        }
+    loop {
+        // Biased: shutdown, then gait states (each answered at once), then parameters and
+        // commands, so a flood of commands never delays an answer.
+        tokio::select! {
+            biased;
+            _ = shutdown.wait() => break,
+            (gs, _) = gait_states.recv() => match spine.on_gait_state(&gs) {
+                Ok(step) => {
+                    if let Some(e) = &step.balance_error
+                        && let Some(held) = solve_errors.ready()
+                    {
+                        tracing::error!(held_back = held, "balance solve failed, aiming at R(t_b) = 0: {e}");
+                        let _ = diag.publish([Status::error("balance", &e.to_string())]);
                     }
-                    Err(e) => {
-                        if let Some(held) = bad_states.ready() {
-                            tracing::error!(held_back = held, "gait state refused: {e}");
-                            let _ = diag.publish([Status::warn("gait_state", &format!("refused: {e}"))]);
-                        }
+                    answered += 1;
+                    if let Err(e) = state_pub.publish(step.state) {
+                        tracing::warn!("{e}");
                     }
-                },
-                // A command's own parameter updates come back here: already in effect, silent.
-                Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
-                    // Our own mirror update coming back: the state already moved on.
-                    _ if mirror.is_echo(&ch) => {}
-                    ("controller", ParameterValue::String(s)) => {
-                        if let Ok(c) = s.parse()
-                            && c != spine.controller()
-                        {
-                            spine.set_controller(c);
-                            if let Some(held) = change_log.ready() {
-                                tracing::info!(controller = s.as_str(), changes_not_logged = held, "controller set by parameter");
-                            }
-                        }
+                    if let Err(e) = joint_pub.publish(step.joint) {
+                        tracing::warn!("{e}");
                     }
-                    ("spine_amplitude", ParameterValue::Double(a)) if *a != spine.amplitude() => {
-                        spine.set_amplitude(*a);
+                }
+                Err(e) => {
+                    if let Some(held) = bad_states.ready() {
+                        tracing::error!(held_back = held, "gait state refused: {e}");
+                        let _ = diag.publish([Status::warn("gait_state", &format!("refused: {e}"))]);
+                    }
+                }
+            },
+            // A command's own parameter updates come back here: already in effect, silent.
+            Ok(ch) = changes.recv() => match (ch.name.as_str(), &ch.value) {
+                // Our own mirror update coming back: the state already moved on.
+                _ if mirror.is_echo(&ch) => {}
+                ("controller", ParameterValue::String(s)) => {
+                    if let Ok(c) = s.parse()
+                        && c != spine.controller()
+                    {
+                        spine.set_controller(c);
                         if let Some(held) = change_log.ready() {
-                            tracing::info!(amplitude = a, changes_not_logged = held, "amplitude set by parameter");
+                            tracing::info!(controller = s.as_str(), changes_not_logged = held, "controller set by parameter");
                         }
                     }
-                    _ => {}
-                },
-                (first, _) = commands.recv() => {
-                    for cmd in commands.batch(first, COMMAND_BATCH) {
-                        match command::validate(&cmd, &limits) {
-                            // The same command again changes nothing: no parameter set, no event, no log.
-                            Ok(valid) if (valid.controller, valid.amplitude) == (spine.controller(), spine.amplitude()) => {}
-                            Ok(valid) => {
-                                commanded += 1;
-                                if let Some(held) = change_log.ready() {
-                                    tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, changes_not_logged = held, "spine commanded");
-                                }
-                                spine.apply(&valid);
-                                // Keep `ros2 param get` truthful (within 100 ms).
-                                mirror.set("controller", ParameterValue::String(valid.controller.name().into()));
-                                mirror.set("spine_amplitude", ParameterValue::Double(valid.amplitude));
+                }
+                ("spine_amplitude", ParameterValue::Double(a)) if *a != spine.amplitude() => {
+                    spine.set_amplitude(*a);
+                    if let Some(held) = change_log.ready() {
+                        tracing::info!(amplitude = a, changes_not_logged = held, "amplitude set by parameter");
+                    }
+                }
+                _ => {}
+            },
+            (first, _) = commands.recv() => {
+                for cmd in commands.batch(first, COMMAND_BATCH) {
+                    match command::validate(&cmd, &limits) {
+                        // The same command again changes nothing: no parameter set, no event, no log.
+                        Ok(valid) if (valid.controller, valid.amplitude) == (spine.controller(), spine.amplitude()) => {}
+                        Ok(valid) => {
+                            commanded += 1;
+                            if let Some(held) = change_log.ready() {
+                                tracing::info!(controller = valid.controller.name(), amplitude = valid.amplitude, changes_not_logged = held, "spine commanded");
                             }
-                            Err(e) => {
-                                if let Some(now) = refusals.refuse(e) {
-                                    report::refusal(&diag, now, refusals.total(), &spine);
-                                }
+                            spine.apply(&valid);
+                            // Keep `ros2 param get` truthful (within 100 ms).
+                            mirror.set("controller", ParameterValue::String(valid.controller.name().into()));
+                            mirror.set("spine_amplitude", ParameterValue::Double(valid.amplitude));
+                        }
+                        Err(e) => {
+                            if let Some(now) = refusals.refuse(e) {
+                                report::refusal(&diag, now, refusals.total(), &spine);
                             }
                         }
                     }
                 }
-                // Feedback for adaptive-balance-spine: buffered, used at the next gait state.
-                (m, _) = imu.recv() => spine.on_imu(&m),
-                (m, _) = joint_states.recv() => spine.on_joint_states(&m),
-                // Wakes at least every 250 ms (100 ms while a parameter update waits).
-                _ = tokio::time::sleep(Duration::from_millis(if mirror.is_pending() { 100 } else { 250 })) => {}
             }
-            mirror.flush_due(&node);
-            if status_due.due() {
-                if let Some(held) = refusals.take_held() {
-                    report::refusal(&diag, held, refusals.total(), &spine);
-                }
-                report::status(
-                    &diag,
-                    &com_pub,
-                    &spine,
-                    report::Counts {
-                        answered,
-                        commanded,
-                        refused: refusals.total(),
-                        undecodable_gait_states: gait_states.bad_samples(),
-                        undecodable_commands: commands.bad_samples(),
-                        oversized_gait_states: gait_states.oversized_samples(),
-                        oversized_commands: commands.oversized_samples(),
-                    },
-                );
-            }
+            // Feedback for adaptive-balance-spine: buffered, used at the next gait state.
+            (m, _) = imu.recv() => spine.on_imu(&m),
+            (m, _) = joint_states.recv() => spine.on_joint_states(&m),
+            // Wakes at least every 250 ms (100 ms while a parameter update waits).
+            _ = tokio::time::sleep(Duration::from_millis(if mirror.is_pending() { 100 } else { 250 })) => {}
         }
-        tracing::info!("spine stopped");
-        drop((
-            state_pub,
-            joint_pub,
-            com_pub,
-            gait_states,
-            commands,
-            imu,
-            joint_states,
-            diag,
-        ));
-        node
-    })
-    .await?;
+        mirror.flush_due(&node);
+        if status_due.due() {
+            if let Some(held) = refusals.take_held() {
+                report::refusal(&diag, held, refusals.total(), &spine);
+            }
+            report::status(
+                &diag,
+                &com_pub,
+                &spine,
+                report::Counts {
+                    answered,
+                    commanded,
+                    refused: refusals.total(),
+                    undecodable_gait_states: gait_states.bad_samples(),
+                    undecodable_commands: commands.bad_samples(),
+                    oversized_gait_states: gait_states.oversized_samples(),
+                    oversized_commands: commands.oversized_samples(),
+                },
+            );
+        }
+    }
+    tracing::info!("spine stopped");
+    drop((
+        state_pub,
+        joint_pub,
+        com_pub,
+        gait_states,
+        commands,
+        imu,
+        joint_states,
+        diag,
+    ));
     node.close().await;
     Ok(())
 }
