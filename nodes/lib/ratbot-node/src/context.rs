@@ -7,6 +7,7 @@ use ros2_client::Context;
 use rustdds::DomainParticipantBuilder;
 
 use crate::error::{NodeError, Result};
+use crate::event_loop::EventLoopPlace;
 
 /// Environment variable holding the ROS 2 domain id (0..=232), as in stock ROS 2.
 pub const ENV_DOMAIN_ID: &str = "ROS_DOMAIN_ID";
@@ -44,19 +45,24 @@ pub struct DdsConfig {
     /// If set, the participant is secured with this SROS2 enclave directory's files
     /// (`security.rs`).
     pub enclave: Option<PathBuf>,
+    /// Where the participant's event loop runs (`event_loop.rs`).
+    pub event_loop: EventLoopPlace,
 }
 
 impl DdsConfig {
-    /// Config for an explicit domain id and all interfaces (what tests use).
+    /// Config for an explicit domain id and all interfaces (what tests use); the event
+    /// loop's place from `RATBOT_DDS_EVENT_LOOP`, as for a node.
     pub fn with_domain(domain_id: u16) -> Result<Self> {
         Ok(Self {
             domain_id: check_domain_id(domain_id)?,
             only_addresses: None,
             enclave: None,
+            event_loop: EventLoopPlace::from_env()?,
         })
     }
 
-    /// Config from `ROS_DOMAIN_ID` (default 0) and `RATBOT_DDS_INTERFACES` (default all).
+    /// Config from `ROS_DOMAIN_ID` (default 0), `RATBOT_DDS_INTERFACES` (default all) and
+    /// `RATBOT_DDS_EVENT_LOOP` (default `runtime`).
     pub fn from_env() -> Result<Self> {
         let domain_id = match std::env::var(ENV_DOMAIN_ID) {
             Ok(s) if !s.trim().is_empty() => parse_domain_id(&s)?,
@@ -70,6 +76,7 @@ impl DdsConfig {
             domain_id,
             only_addresses,
             enclave: None,
+            event_loop: EventLoopPlace::from_env()?,
         })
     }
 
@@ -89,6 +96,9 @@ impl DdsConfig {
                     reason: e.to_string(),
                 })?,
         };
+        if self.event_loop == EventLoopPlace::Runtime {
+            crate::event_loop::move_to_runtime(&participant);
+        }
         Ok(Context::from_domain_participant(participant)?)
     }
 }

@@ -11,6 +11,12 @@ pub enum NodeError {
         /// The offending text.
         value: String,
     },
+    /// `RATBOT_DDS_EVENT_LOOP` names no place the DDS event loop can run.
+    #[error("invalid RATBOT_DDS_EVENT_LOOP {value:?}: must be runtime or thread")]
+    BadEventLoopPlace {
+        /// The offending text.
+        value: String,
+    },
     /// An entry of the DDS interface list names no local interface and is no IP address.
     #[error(
         "DDS interface {name:?} is neither a local network interface name nor an IP address (known interfaces: {known})"

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use ratbot_node::testing::domains;
 use ratbot_node::{
-    DdsConfig, NodeBuilder, ParamDecl, ParameterValue, RatNode, qos,
+    DdsConfig, EventLoopPlace, NodeBuilder, ParamDecl, ParameterValue, RatNode, qos,
     ros2_client::{
         MessageTypeName, Name, ServiceMapping, ServiceTypeName,
         parameters::raw,
@@ -34,6 +34,13 @@ fn node(name: &str, domain: u16) -> RatNode {
         .dds(DdsConfig::with_domain(domain).expect("domain id"))
         .build()
         .expect("node")
+}
+
+/// A node whose DDS event loop stays on rustdds's thread.
+fn node_on_dds_thread(name: &str, domain: u16) -> RatNode {
+    let mut dds = DdsConfig::with_domain(domain).expect("domain id");
+    dds.event_loop = EventLoopPlace::Thread;
+    NodeBuilder::new(name).dds(dds).build().expect("node")
 }
 
 const DISCOVERY_TIMEOUT: Duration = Duration::from_secs(20);
@@ -276,7 +283,7 @@ async fn listener_handles_samples_on_the_dds_thread() {
     use std::sync::{Arc, Mutex};
     require_netns();
     let mut a = node("listener_talker", domains::PUBSUB_LISTENER);
-    let mut b = node("listener_echo", domains::PUBSUB_LISTENER);
+    let mut b = node_on_dds_thread("listener_echo", domains::PUBSUB_LISTENER);
     let p = a
         .publisher_typed::<Good>("/to_listener", good_type(), qos::reliable())
         .unwrap();
@@ -386,7 +393,7 @@ async fn inline_task_runs_where_it_is_woken() {
     let thread = || std::thread::current().name().unwrap_or("").to_string();
     let runtime_thread = thread();
     let mut a = node("inline_talker", domains::PUBSUB_INLINE);
-    let mut b = node("inline_echo", domains::PUBSUB_INLINE);
+    let mut b = node_on_dds_thread("inline_echo", domains::PUBSUB_INLINE);
     let p = a
         .publisher_typed::<Good>("/to_inline", good_type(), qos::reliable())
         .unwrap();
@@ -513,4 +520,99 @@ async fn inline_task_runs_where_it_is_woken() {
     let suicidal = slot.lock().unwrap().take().expect("handle");
     assert!(suicidal.is_finished());
     assert_eq!(suicidal.await.err(), Some(InlineError::Aborted));
+}
+
+/// By default a node's DDS event loop is a task on its runtime: rustdds's loop thread is
+/// gone, a sample is handled on the runtime's own thread, and the loop ends with the node.
+#[tokio::test]
+async fn event_loop_runs_on_the_node_runtime() {
+    use std::sync::{Arc, Mutex};
+    require_netns();
+    let thread = || std::thread::current().name().unwrap_or("").to_string();
+    let runtime_thread = thread();
+    let tasks_before = tokio::runtime::Handle::current()
+        .metrics()
+        .num_alive_tasks();
+    let mut a = node("loop_talker", domains::PUBSUB_EVENT_LOOP);
+    let mut b = node("loop_echo", domains::PUBSUB_EVENT_LOOP);
+    let p = a
+        .publisher_typed::<Good>("/to_loop", good_type(), qos::reliable())
+        .unwrap();
+    let echoes = a
+        .subscription_typed::<Good>("/from_loop", good_type(), qos::reliable())
+        .unwrap();
+    let echo = b
+        .publisher_typed::<Good>("/from_loop", good_type(), qos::reliable())
+        .unwrap();
+    let seen: Arc<Mutex<Vec<(u64, String)>>> = Arc::default();
+    let log = Arc::clone(&seen);
+    let listener = b
+        .subscription_typed::<Good>("/to_loop", good_type(), qos::reliable())
+        .unwrap()
+        .listen(move |m: Good, _| {
+            log.lock().unwrap().push((m.seq, thread()));
+            echo.publish(m).expect("publish from the listener");
+        });
+    let count = || seen.lock().unwrap().len();
+    let deadline = Instant::now() + DISCOVERY_TIMEOUT;
+    let mut i = 0;
+    while count() == 0 {
+        p.publish(Good {
+            seq: i,
+            sent_ns: 0,
+            text: "hello".into(),
+        })
+        .unwrap();
+        i += 1;
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        assert!(Instant::now() < deadline, "the listener got nothing");
+    }
+    tokio::time::timeout(DISCOVERY_TIMEOUT, echoes.recv())
+        .await
+        .expect("no echo");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    while echoes.try_recv().is_some() {}
+    seen.lock().unwrap().clear();
+
+    // Echoes are read as they come: the reader keeps only its last 10.
+    let mut echoed = Vec::new();
+    for seq in 1000..1200u64 {
+        p.publish(Good {
+            seq,
+            sent_ns: 0,
+            text: "x".into(),
+        })
+        .unwrap();
+        tokio::time::sleep(Duration::from_millis(1)).await;
+        while let Some((m, _)) = echoes.try_recv() {
+            echoed.push(m.seq);
+        }
+    }
+    while echoed.len() < 200 {
+        let (m, _) = tokio::time::timeout(Duration::from_secs(5), echoes.recv())
+            .await
+            .unwrap_or_else(|_| panic!("{} of 200 echoes came back", echoed.len()));
+        echoed.push(m.seq);
+    }
+    assert_eq!(echoed, (1000..1200).collect::<Vec<_>>(), "echoes in order");
+    for (seq, t) in seen.lock().unwrap().iter() {
+        assert_eq!(
+            t, &runtime_thread,
+            "sample {seq} handled off the runtime's thread"
+        );
+    }
+    drop(listener);
+    drop((p, echoes));
+    a.close().await;
+    b.close().await;
+    // The event-loop tasks see their participant's Stop and end.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while tokio::runtime::Handle::current()
+        .metrics()
+        .num_alive_tasks()
+        > tasks_before
+    {
+        assert!(Instant::now() < deadline, "a task outlived its node");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
 }
