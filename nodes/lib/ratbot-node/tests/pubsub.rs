@@ -616,3 +616,120 @@ async fn event_loop_runs_on_the_node_runtime() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
 }
+
+/// Threads of this process named `name` (as `/proc` keeps it: at most 15 bytes).
+fn threads_named(name: &str) -> usize {
+    std::fs::read_dir("/proc/self/task")
+        .expect("/proc/self/task")
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+        .filter(|comm| comm.trim_end() == name)
+        .count()
+}
+
+/// Under a flood the loop leaves the runtime's thread for one of its own, so receiving
+/// cannot starve the node's loop; once it is quiet again it comes back.
+#[tokio::test]
+async fn event_loop_leaves_the_runtime_under_a_flood_and_comes_back() {
+    use ratbot_node::event_loop::FLOOD_THREAD_NAME;
+    use std::sync::{
+        Arc, Mutex,
+        atomic::{AtomicBool, Ordering},
+    };
+    require_netns();
+    let thread = || std::thread::current().name().unwrap_or("").to_string();
+    let runtime_thread = thread();
+    let mut b = node("flooded", domains::PUBSUB_EVENT_LOOP_FLOOD);
+    let seen: Arc<Mutex<Vec<String>>> = Arc::default();
+    let log = Arc::clone(&seen);
+    let _listener = b
+        .subscription_typed::<Good>("/flood", good_type(), qos::sensor_data())
+        .unwrap()
+        .listen(move |_m: Good, _| log.lock().unwrap().push(thread()));
+    assert_eq!(threads_named(FLOOD_THREAD_NAME), 0);
+
+    // The flooder: its own runtime, thread and participant.
+    let flooding = Arc::new(AtomicBool::new(true));
+    let go_on = Arc::clone(&flooding);
+    let flooder = std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(async move {
+            let mut dds = DdsConfig::with_domain(domains::PUBSUB_EVENT_LOOP_FLOOD).unwrap();
+            dds.event_loop = EventLoopPlace::Thread;
+            let mut a = NodeBuilder::new("flooder").dds(dds).build().expect("node");
+            let p = a
+                .publisher_typed::<Good>("/flood", good_type(), qos::sensor_data())
+                .unwrap();
+            let mut seq = 0u64;
+            while go_on.load(Ordering::Relaxed) {
+                for _ in 0..100 {
+                    let _ = p.publish(Good {
+                        seq,
+                        sent_ns: 0,
+                        text: "flood".into(),
+                    });
+                    seq += 1;
+                }
+                tokio::task::yield_now().await;
+            }
+            // A trickle, to see where samples are handled once it is quiet.
+            for _ in 0..200 {
+                let _ = p.publish(Good {
+                    seq,
+                    sent_ns: 0,
+                    text: "trickle".into(),
+                });
+                seq += 1;
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+            a.close().await;
+        });
+    });
+
+    let deadline = Instant::now() + DISCOVERY_TIMEOUT;
+    while threads_named(FLOOD_THREAD_NAME) == 0 {
+        assert!(
+            Instant::now() < deadline,
+            "the loop stayed on the runtime's thread through the flood ({} samples)",
+            seen.lock().unwrap().len()
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let during = seen.lock().unwrap().len();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    assert!(
+        seen.lock().unwrap().len() > during,
+        "nothing was handled on the loop's own thread"
+    );
+    assert!(
+        seen.lock()
+            .unwrap()
+            .iter()
+            .any(|t| t.as_str() == FLOOD_THREAD_NAME),
+        "no sample handled on {FLOOD_THREAD_NAME:?}"
+    );
+    flooding.store(false, Ordering::Relaxed);
+
+    let deadline = Instant::now() + Duration::from_secs(8);
+    while threads_named(FLOOD_THREAD_NAME) > 0 {
+        assert!(Instant::now() < deadline, "the loop did not come back");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let back = seen.lock().unwrap().len();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while seen.lock().unwrap().len() < back + 5 {
+        assert!(
+            Instant::now() < deadline,
+            "nothing handled after the return"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let after: Vec<String> = seen.lock().unwrap()[back..].to_vec();
+    assert!(
+        after.iter().all(|t| *t == runtime_thread),
+        "handled after the return on {after:?}, not {runtime_thread:?}"
+    );
+    flooder.join().expect("flooder");
+}

@@ -66,6 +66,7 @@ domains! {
     PUBSUB_LISTENER = 104, 1;
     PUBSUB_INLINE = 105, 1;
     PUBSUB_EVENT_LOOP = 106, 1;
+    PUBSUB_EVENT_LOOP_FLOOD = 107, 1;
     // nodes/lib/ratbot-node/tests/rosout_diag.rs
     ROSOUT_DIAG = 111, 1;
     // nodes/lib/ratbot-node/tests/realtime.rs
