@@ -9,7 +9,7 @@ use anyhow::Result;
 use ratbot_node::ratbot_msgs::geometry_msgs::{Quaternion, Vector3};
 use ratbot_node::ratbot_msgs::sensor_msgs::Imu;
 use ratbot_node::ratbot_msgs::std_msgs::Header;
-use ratbot_node::{NodeArgs, NodeBuilder, Rate, Shutdown, qos};
+use ratbot_node::{EventLoopPlace, NodeArgs, NodeBuilder, Rate, Shutdown, qos};
 
 use crate::stats::Summary;
 
@@ -58,22 +58,36 @@ pub fn imu_sample(seq: u64) -> Imu {
 /// Where the pong handles a ping.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Handler {
-    /// In the node's tokio task (`TypedSubscription::recv`), as every ratbot node does.
+    /// In the node's tokio task (`TypedSubscription::recv`), as every ratbot node does,
+    /// with the DDS event loop on the node's runtime.
     Task,
-    /// On rustdds's event-loop thread (`TypedSubscription::listen`), as `ddsperf pong`'s
-    /// listener does: no hand-off per message.
+    /// On rustdds's event-loop thread (`TypedSubscription::listen`, the loop on its own
+    /// thread), as `ddsperf pong`'s listener does: no hand-off per message.
     Listener,
     /// The task's loop as a `ratbot_node::inline` task, polled where it is woken: on
-    /// rustdds's event-loop thread for a sample.
+    /// rustdds's event-loop thread (on its own thread) for a sample.
     Inline,
+}
+
+/// A ping or pong node. A task reads where every node's DDS event loop runs by default,
+/// on the node's runtime; listeners and inline tasks are measured where they cost least,
+/// with the loop on rustdds's own thread (on the runtime its reactor's wake-up comes on
+/// top: 46 -> 58 us per echo in a same-binary A/B, `nodes/ratbot-bench/README.md`).
+fn bench_node(name: &str, args: &NodeArgs, handler: Handler) -> Result<ratbot_node::RatNode> {
+    let mut dds = args.dds_config()?;
+    if handler != Handler::Task {
+        dds.event_loop = EventLoopPlace::Thread;
+    }
+    Ok(NodeBuilder::new(name)
+        .args(args)
+        .dds(dds)
+        .rosout(false)
+        .build()?)
 }
 
 /// Echoes every ping back until shutdown.
 pub async fn pong(args: &NodeArgs, q: QosKind, handler: Handler) -> Result<()> {
-    let mut node = NodeBuilder::new("bench_pong")
-        .args(args)
-        .rosout(false)
-        .build()?;
+    let mut node = bench_node("bench_pong", args, handler)?;
     let sub = node.subscription::<Imu>(PING_TOPIC, q.profile())?;
     let publ = node.publisher::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
@@ -190,10 +204,7 @@ pub async fn ping(
     warmup: Duration,
     duration: Duration,
 ) -> Result<PingResult> {
-    let mut node = NodeBuilder::new("bench_ping")
-        .args(args)
-        .rosout(false)
-        .build()?;
+    let mut node = bench_node("bench_ping", args, handler)?;
     let publ = node.publisher::<Imu>(PING_TOPIC, q.profile())?;
     let sub = node.subscription::<Imu>(PONG_TOPIC, q.profile())?;
     let shutdown = Shutdown::on_signals()?;
