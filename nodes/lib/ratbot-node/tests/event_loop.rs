@@ -6,32 +6,14 @@ use std::time::{Duration, Instant};
 
 use ratbot_node::testing::domains;
 use ratbot_node::{
-    DdsConfig, EventLoopPlace, NodeBuilder, RatNode, event_loop::FLOOD_THREAD_NAME, qos,
-    ros2_client::MessageTypeName, testing::require_netns,
+    DdsConfig, EventLoopPlace, NodeBuilder, event_loop::FLOOD_THREAD_NAME, qos,
+    testing::require_netns,
 };
-use serde::{Deserialize, Serialize};
 
 static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct Good {
-    seq: u64,
-    sent_ns: u64,
-    text: String,
-}
-
-fn good_type() -> MessageTypeName {
-    MessageTypeName::new("ratbot_test", "Good")
-}
-
-fn node(name: &str, domain: u16) -> RatNode {
-    NodeBuilder::new(name)
-        .dds(DdsConfig::with_domain(domain).expect("domain id"))
-        .build()
-        .expect("node")
-}
-
-const DISCOVERY_TIMEOUT: Duration = Duration::from_secs(20);
+mod common;
+use common::{DISCOVERY_TIMEOUT, Good, ListeningEcho, good_type, node};
 
 /// Threads of this process named `name` (as `/proc` keeps it: at most 15 bytes).
 fn threads_named(name: &str) -> usize {
@@ -56,7 +38,6 @@ async fn all_loops_on_their_runtime() {
 /// gone, a sample is handled on the runtime's own thread, and the loop ends with the node.
 #[tokio::test]
 async fn event_loop_runs_on_the_node_runtime() {
-    use std::sync::{Arc, Mutex};
     require_netns();
     let _alone = ONE_AT_A_TIME.lock().await;
     let thread = || std::thread::current().name().unwrap_or("").to_string();
@@ -66,45 +47,12 @@ async fn event_loop_runs_on_the_node_runtime() {
         .num_alive_tasks();
     let mut a = node("loop_talker", domains::PUBSUB_EVENT_LOOP);
     let mut b = node("loop_echo", domains::PUBSUB_EVENT_LOOP);
-    let p = a
-        .publisher_typed::<Good>("/to_loop", good_type(), qos::reliable())
-        .unwrap();
-    let echoes = a
-        .subscription_typed::<Good>("/from_loop", good_type(), qos::reliable())
-        .unwrap();
-    let echo = b
-        .publisher_typed::<Good>("/from_loop", good_type(), qos::reliable())
-        .unwrap();
-    let seen: Arc<Mutex<Vec<(u64, String)>>> = Arc::default();
-    let log = Arc::clone(&seen);
-    let listener = b
-        .subscription_typed::<Good>("/to_loop", good_type(), qos::reliable())
-        .unwrap()
-        .listen(move |m: Good, _| {
-            log.lock().unwrap().push((m.seq, thread()));
-            echo.publish(m).expect("publish from the listener");
-        });
-    let count = || seen.lock().unwrap().len();
-    let deadline = Instant::now() + DISCOVERY_TIMEOUT;
-    let mut i = 0;
-    while count() == 0 {
-        p.publish(Good {
-            seq: i,
-            sent_ns: 0,
-            text: "hello".into(),
-        })
-        .unwrap();
-        i += 1;
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        assert!(Instant::now() < deadline, "the listener got nothing");
-    }
-    tokio::time::timeout(DISCOVERY_TIMEOUT, echoes.recv())
-        .await
-        .expect("no echo");
-    tokio::time::sleep(Duration::from_millis(200)).await;
+    let pair = ListeningEcho::new(&mut a, &mut b, "loop", |_| {});
+    let (p, echoes) = (&pair.to, &pair.echoes);
+    pair.connect().await;
     all_loops_on_their_runtime().await;
     while echoes.try_recv().is_some() {}
-    seen.lock().unwrap().clear();
+    pair.seen.lock().unwrap().clear();
 
     // Echoes are read as they come: the reader keeps only its last 10.
     let mut echoed = Vec::new();
@@ -127,14 +75,13 @@ async fn event_loop_runs_on_the_node_runtime() {
         echoed.push(m.seq);
     }
     assert_eq!(echoed, (1000..1200).collect::<Vec<_>>(), "echoes in order");
-    for (seq, t) in seen.lock().unwrap().iter() {
+    for (seq, t) in pair.seen.lock().unwrap().iter() {
         assert_eq!(
             t, &runtime_thread,
             "sample {seq} handled off the runtime's thread"
         );
     }
-    drop(listener);
-    drop((p, echoes));
+    drop(pair);
     a.close().await;
     b.close().await;
     // The event-loop tasks see their participant's Stop and end.
@@ -186,25 +133,19 @@ async fn event_loop_leaves_the_runtime_under_a_flood_and_comes_back() {
                 .publisher_typed::<Good>("/flood", good_type(), qos::sensor_data())
                 .unwrap();
             let mut seq = 0u64;
+            let mut send = |text: &str| {
+                let _ = p.publish(Good::new(seq, text));
+                seq += 1;
+            };
             while go_on.load(Ordering::Relaxed) {
                 for _ in 0..100 {
-                    let _ = p.publish(Good {
-                        seq,
-                        sent_ns: 0,
-                        text: "flood".into(),
-                    });
-                    seq += 1;
+                    send("flood");
                 }
                 tokio::task::yield_now().await;
             }
             // A trickle, to see where samples are handled once it is quiet.
             for _ in 0..200 {
-                let _ = p.publish(Good {
-                    seq,
-                    sent_ns: 0,
-                    text: "trickle".into(),
-                });
-                seq += 1;
+                send("trickle");
                 tokio::time::sleep(Duration::from_millis(50)).await;
             }
             a.close().await;

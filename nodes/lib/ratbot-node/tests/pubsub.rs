@@ -5,9 +5,9 @@ use std::time::{Duration, Instant};
 
 use ratbot_node::testing::domains;
 use ratbot_node::{
-    DdsConfig, EventLoopPlace, NodeBuilder, ParamDecl, ParameterValue, RatNode, qos,
+    DdsConfig, NodeBuilder, ParamDecl, ParameterValue, qos,
     ros2_client::{
-        MessageTypeName, Name, ServiceMapping, ServiceTypeName,
+        Name, ServiceMapping, ServiceTypeName,
         parameters::raw,
         rcl_interfaces::{
             GetParametersRequest, GetParametersResponse, SetParametersRequest,
@@ -18,32 +18,8 @@ use ratbot_node::{
 };
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct Good {
-    seq: u64,
-    sent_ns: u64,
-    text: String,
-}
-
-fn good_type() -> MessageTypeName {
-    MessageTypeName::new("ratbot_test", "Good")
-}
-
-fn node(name: &str, domain: u16) -> RatNode {
-    NodeBuilder::new(name)
-        .dds(DdsConfig::with_domain(domain).expect("domain id"))
-        .build()
-        .expect("node")
-}
-
-/// A node whose DDS event loop stays on rustdds's thread.
-fn node_on_dds_thread(name: &str, domain: u16) -> RatNode {
-    let mut dds = DdsConfig::with_domain(domain).expect("domain id");
-    dds.event_loop = EventLoopPlace::Thread;
-    NodeBuilder::new(name).dds(dds).build().expect("node")
-}
-
-const DISCOVERY_TIMEOUT: Duration = Duration::from_secs(20);
+mod common;
+use common::{DISCOVERY_TIMEOUT, Good, ListeningEcho, good_type, node, node_on_dds_thread};
 
 /// Publishes `make(i)` every 50 ms until the subscription yields one, or times out.
 async fn publish_until_received<P: Serialize, S: for<'de> Deserialize<'de> + 'static>(
@@ -280,53 +256,15 @@ async fn set_parameter_via_service() {
 /// going after a handler panic, and stops when dropped.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn listener_handles_samples_on_the_dds_thread() {
-    use std::sync::{Arc, Mutex};
     require_netns();
     let mut a = node("listener_talker", domains::PUBSUB_LISTENER);
     let mut b = node_on_dds_thread("listener_echo", domains::PUBSUB_LISTENER);
-    let p = a
-        .publisher_typed::<Good>("/to_listener", good_type(), qos::reliable())
-        .unwrap();
-    let echoes = a
-        .subscription_typed::<Good>("/from_listener", good_type(), qos::reliable())
-        .unwrap();
-    let echo = b
-        .publisher_typed::<Good>("/from_listener", good_type(), qos::reliable())
-        .unwrap();
-    let seen: Arc<Mutex<Vec<(u64, String)>>> = Arc::default();
-    let log = Arc::clone(&seen);
-    let listener = b
-        .subscription_typed::<Good>("/to_listener", good_type(), qos::reliable())
-        .unwrap()
-        .listen(move |m: Good, _| {
-            let thread = std::thread::current().name().unwrap_or("").to_string();
-            log.lock().unwrap().push((m.seq, thread));
-            assert_ne!(m.text, "panic", "a handler panic on purpose");
-            echo.publish(m).expect("publish from the listener");
-        });
-    let count = |seen: &Arc<Mutex<Vec<(u64, String)>>>| seen.lock().unwrap().len();
-
-    // Discovery: until the first sample arrives (and its echo).
-    let deadline = Instant::now() + DISCOVERY_TIMEOUT;
-    let mut i = 0;
-    while count(&seen) == 0 {
-        p.publish(Good {
-            seq: i,
-            sent_ns: 0,
-            text: "hello".into(),
-        })
-        .unwrap();
-        i += 1;
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        assert!(Instant::now() < deadline, "the listener got nothing");
-    }
-    let first = tokio::time::timeout(DISCOVERY_TIMEOUT, echoes.recv())
-        .await
-        .expect("no echo from the listener");
-    assert_eq!(first.0.text, "hello");
-    while echoes.try_recv().is_some() {}
-    tokio::time::sleep(Duration::from_millis(200)).await;
-    seen.lock().unwrap().clear();
+    let pair = ListeningEcho::new(&mut a, &mut b, "listener", |m| {
+        assert_ne!(m.text, "panic", "a handler panic on purpose")
+    });
+    let (p, echoes, seen, listener) = (&pair.to, &pair.echoes, &pair.seen, &pair.listener);
+    let count = |seen: &common::Seen| seen.lock().unwrap().len();
+    pair.connect().await;
 
     for seq in 1000..1100u64 {
         let text = if seq == 1010 { "panic" } else { "x" };
@@ -339,11 +277,11 @@ async fn listener_handles_samples_on_the_dds_thread() {
         tokio::time::sleep(Duration::from_millis(2)).await;
     }
     let deadline = Instant::now() + Duration::from_secs(10);
-    while count(&seen) < 100 {
+    while count(seen) < 100 {
         assert!(
             Instant::now() < deadline,
             "{} of 100 samples reached the listener",
-            count(&seen)
+            count(seen)
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
@@ -370,6 +308,12 @@ async fn listener_handles_samples_on_the_dds_thread() {
         echoed += 1;
     }
 
+    let ListeningEcho {
+        to: p,
+        seen,
+        listener,
+        ..
+    } = pair;
     drop(listener);
     for seq in 2000..2010u64 {
         p.publish(Good {
