@@ -145,7 +145,7 @@ fn run_until_quiet(mut driver: EventLoopDriver) -> Option<EventLoopDriver> {
     loop {
         let started = std::time::Instant::now();
         let step = driver.step();
-        load.add(started.elapsed());
+        load.add_since(started);
         match step {
             EventLoopStep::Stopped => return None,
             EventLoopStep::MoreReady => continue,
@@ -179,23 +179,31 @@ fn run_until_quiet(mut driver: EventLoopDriver) -> Option<EventLoopDriver> {
 struct Load {
     window_start: std::time::Instant,
     busy: Duration,
+    // When the last busy stretch ended: a window ends there, with no clock read of its
+    // own (this runs once per datagram).
+    last_end: std::time::Instant,
 }
 
 impl Load {
     fn new() -> Self {
+        let now = std::time::Instant::now();
         Self {
-            window_start: std::time::Instant::now(),
+            window_start: now,
             busy: Duration::ZERO,
+            last_end: now,
         }
     }
 
-    fn add(&mut self, busy: Duration) {
-        self.busy += busy;
+    /// A busy stretch from `started` until now.
+    fn add_since(&mut self, started: std::time::Instant) {
+        self.last_end = std::time::Instant::now();
+        self.busy += self.last_end.duration_since(started);
     }
 
-    /// Once a window has passed: its busy share, and a new window begins.
+    /// Once a window has passed (by the end of the last busy stretch): its busy share,
+    /// and a new window begins.
     fn window_share(&mut self) -> Option<f64> {
-        let now = std::time::Instant::now();
+        let now = self.last_end;
         let length = now.duration_since(self.window_start);
         if length < LOAD_WINDOW {
             return None;
@@ -288,7 +296,7 @@ impl Driven {
                 let started = std::time::Instant::now();
                 let woke = Self::poll_once(sockets, poll, driver, timer.as_mut(), cx);
                 if woke.is_ready() {
-                    load.add(started.elapsed());
+                    load.add_since(started);
                 }
                 woke
             })
