@@ -139,7 +139,7 @@ fn main() -> Result<()> {
     }
     .enable_all()
     .build()?;
-    rt.block_on(run_node(cli))
+    ratbot_node::entry::run_on(&rt, run_node(cli))
 }
 
 fn run_suite(cmd: Cmd) -> Result<()> {

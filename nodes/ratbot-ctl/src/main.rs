@@ -86,8 +86,11 @@ enum Command {
     },
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli = Cli::parse();
     let mut node = NodeBuilder::new("ratbot_ctl").args(&cli.node).build()?;

@@ -52,8 +52,11 @@ mod report;
 /// the loop, so a flood never delays a tick).
 const COMMAND_BATCH: usize = 256;
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     let robot = RobotDescription::load(cli.robot.as_deref())?;

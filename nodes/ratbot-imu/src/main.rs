@@ -63,8 +63,11 @@ fn open(cfg: &ImuConfig) -> Result<Box<dyn ImuSensor>, ImuError> {
     })
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> anyhow::Result<()> {
     init_logging().map_err(|e| anyhow!("{e}"))?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node).map_err(|e| anyhow!("{e}"))?;
     let cfg = ImuConfig::load(&cli.config)?;

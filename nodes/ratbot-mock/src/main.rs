@@ -101,8 +101,11 @@ fn plan(cli: &Cli) -> Result<FaultPlan> {
     })
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     ensure!(

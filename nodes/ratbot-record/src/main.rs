@@ -75,8 +75,11 @@ fn parse_metadata(items: &[String]) -> Result<BTreeMap<String, String>> {
         .collect()
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     if cli.bench {

@@ -79,8 +79,11 @@ fn check_latency(port: &str) -> Duration {
     Duration::from_millis(u64::from(ms))
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> anyhow::Result<()> {
     init_logging().map_err(|e| anyhow::anyhow!("{e}"))?;
     let cli: Cli =
         ratbot_node::parse_cli(|c: &mut Cli| &mut c.node).map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -47,8 +47,11 @@ struct Cli {
 /// Most commands taken from the queue in one go.
 const COMMAND_BATCH: usize = 256;
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     let robot = RobotDescription::load(cli.robot.as_deref())?;

@@ -74,8 +74,11 @@ fn attitude(q: &Quaternion) -> Option<UnitQuaternion<f64>> {
     (n.is_finite() && n > 1e-6).then(|| UnitQuaternion::from_quaternion(raw))
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<()> {
+fn main() -> Result<()> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<()> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
     ensure!(

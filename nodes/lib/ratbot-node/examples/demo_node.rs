@@ -18,8 +18,11 @@ struct Cli {
     rate: f64,
 }
 
-#[tokio::main(flavor = "current_thread")]
-async fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    ratbot_node::run(node_main())
+}
+
+async fn node_main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     init_logging()?;
     let cli: Cli = ratbot_node::parse_cli(|c: &mut Cli| &mut c.node)?;
 

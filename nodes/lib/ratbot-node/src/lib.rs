@@ -9,6 +9,7 @@
 //! - [`pubsub`]: typed publishers, subscriptions that survive undecodable samples.
 //! - [`listener`]: a subscription handled on the thread that received it (no hand-off).
 //! - [`inline`]: a task polled on the thread that wakes it (an async loop, no hand-off).
+//! - [`entry`]: a node's `main`: its future as a task on a current-thread runtime.
 //! - [`rosout`]: `tracing` to stderr and `/rosout`.
 //! - [`diagnostics`]: `/diagnostics` helper.
 //! - [`shutdown`]: SIGINT/SIGTERM token.
@@ -23,6 +24,7 @@ pub mod clock;
 pub mod context;
 pub mod device;
 pub mod diagnostics;
+pub mod entry;
 pub mod error;
 pub mod event_loop;
 mod exclusive;
@@ -45,6 +47,7 @@ pub use bounded::{Refusals, Throttle};
 pub use context::DdsConfig;
 pub use device::{Backoff, Device, DeviceLink, DeviceThread};
 pub use diagnostics::{Diagnostics, Status};
+pub use entry::run;
 pub use error::{NodeError, Result};
 pub use event_loop::EventLoopPlace;
 pub use inline::{InlineError, InlineTask};

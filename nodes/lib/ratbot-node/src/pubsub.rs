@@ -30,8 +30,9 @@ pub const BAD_SAMPLE_WARN_INTERVAL: Duration = Duration::from_secs(1);
 pub struct AckedPublisher<M: Serialize> {
     writer: no_key::DataWriter<M, rustdds::CDRSerializerAdapter<M>>,
     topic: String,
-    /// Matched readers, from the writer's PublicationMatched events.
-    matched: std::cell::Cell<i32>,
+    /// Matched readers, from the writer's PublicationMatched events (atomic so that a
+    /// node's main future holding it stays `Send`, as [`crate::run`] needs).
+    matched: std::sync::atomic::AtomicI32,
 }
 
 impl<M: Serialize> AckedPublisher<M> {
@@ -42,7 +43,7 @@ impl<M: Serialize> AckedPublisher<M> {
         Self {
             writer,
             topic,
-            matched: std::cell::Cell::new(0),
+            matched: std::sync::atomic::AtomicI32::new(0),
         }
     }
     /// Publishes one message.
@@ -60,10 +61,13 @@ impl<M: Serialize> AckedPublisher<M> {
         use rustdds::{StatusEvented, dds::statusevents::DataWriterStatus};
         while let Some(status) = self.writer.try_recv_status() {
             if let DataWriterStatus::PublicationMatched { current, .. } = status {
-                self.matched.set(current.count());
+                self.matched
+                    .store(current.count(), std::sync::atomic::Ordering::Relaxed);
             }
         }
-        self.matched.get().max(0) as usize
+        self.matched
+            .load(std::sync::atomic::Ordering::Relaxed)
+            .max(0) as usize
     }
     /// Waits until `n` readers have matched, or `timeout`; whether they did.
     pub async fn wait_for_matched(&self, n: usize, timeout: Duration) -> bool {
