@@ -1,4 +1,5 @@
-//! Peak RSS and CPU time of a process from `/proc/<pid>/status` and `/proc/<pid>/stat`.
+//! Peak RSS (`/proc/<pid>/status`) and CPU time (the process CPU-time clock, or
+//! `/proc/<pid>/stat`) of a process.
 
 use std::time::Instant;
 
@@ -14,14 +15,46 @@ pub struct CpuSample {
     pub cpu_s: f64,
 }
 
-/// utime + stime of `pid` in seconds.
+/// CPU time of `pid` (every thread, those that ended included), seconds: its CPU-time
+/// clock in nanoseconds where the kernel gives it, else utime + stime. Those count in
+/// 10 ms ticks, and a 5 s run of a node at 2 % is 10 of them: one tick is 10 %.
 pub fn cpu(pid: u32) -> Result<CpuSample> {
+    if let Some(cpu_s) = process_clock_s(pid) {
+        return Ok(CpuSample {
+            at: Instant::now(),
+            cpu_s,
+        });
+    }
+    stat_cpu(pid)
+}
+
+/// utime + stime of `pid` from `/proc/<pid>/stat`, seconds.
+fn stat_cpu(pid: u32) -> Result<CpuSample> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/stat"))
         .with_context(|| format!("read /proc/{pid}/stat"))?;
     Ok(CpuSample {
         at: Instant::now(),
         cpu_s: parse_stat_cpu(&text).with_context(|| format!("parse /proc/{pid}/stat"))?,
     })
+}
+
+/// The process CPU-time clock of `pid` (`clock_getcpuclockid(3)`), seconds.
+fn process_clock_s(pid: u32) -> Option<f64> {
+    let pid = libc::pid_t::try_from(pid).ok()?;
+    let mut clock: libc::clockid_t = 0;
+    // SAFETY: both are plain out-parameters on our stack.
+    if unsafe { libc::clock_getcpuclockid(pid, &mut clock) } != 0 {
+        return None;
+    }
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: as above.
+    if unsafe { libc::clock_gettime(clock, &mut ts) } != 0 {
+        return None;
+    }
+    Some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 /// The process's share of one core between two samples, percent.
@@ -83,5 +116,28 @@ mod tests {
         std::hint::black_box(x);
         let b = cpu(me).expect("cpu");
         assert!(share_pct(a, b) >= 0.0);
+    }
+
+    #[test]
+    fn the_process_clock_of_a_child_agrees_with_its_ticks() {
+        let mut child = std::process::Command::new("sh")
+            .args(["-c", "while :; do :; done"])
+            .spawn()
+            .expect("spawn a busy shell");
+        let pid = child.id();
+        let clock_a = process_clock_s(pid).expect("the process clock of a child");
+        let ticks_a = stat_cpu(pid).expect("stat").cpu_s;
+        std::thread::sleep(std::time::Duration::from_millis(400));
+        let clock_b = process_clock_s(pid).expect("the process clock of a child");
+        let ticks_b = stat_cpu(pid).expect("stat").cpu_s;
+        let _ = child.kill();
+        let _ = child.wait();
+        let (by_clock, by_ticks) = (clock_b - clock_a, ticks_b - ticks_a);
+        // A busy child on a shared machine gets some of the 400 ms, never more.
+        assert!(by_clock > 0.05 && by_clock < 0.45, "{by_clock} s by the clock");
+        assert!(
+            (by_clock - by_ticks).abs() < 0.03,
+            "{by_clock} s by the clock, {by_ticks} s by ticks"
+        );
     }
 }
