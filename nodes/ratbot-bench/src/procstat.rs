@@ -134,7 +134,10 @@ mod tests {
         let _ = child.wait();
         let (by_clock, by_ticks) = (clock_b - clock_a, ticks_b - ticks_a);
         // A busy child on a shared machine gets some of the 400 ms, never more.
-        assert!(by_clock > 0.05 && by_clock < 0.45, "{by_clock} s by the clock");
+        assert!(
+            by_clock > 0.05 && by_clock < 0.45,
+            "{by_clock} s by the clock"
+        );
         assert!(
             (by_clock - by_ticks).abs() < 0.03,
             "{by_clock} s by the clock, {by_ticks} s by ticks"
