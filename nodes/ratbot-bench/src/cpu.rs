@@ -1,5 +1,5 @@
-//! CPU per echoed message of a pong process (ours or ddsperf's): its utime+stime from
-//! `/proc/PID/stat` over the window its peer measures, divided by the messages echoed in
+//! CPU per echoed message of a pong process (ours or ddsperf's): its CPU time
+//! ([`procstat::cpu`]) over the window its peer measures, divided by the messages echoed in
 //! that window. The window's ends are lines the peer prints, read as they come:
 //! `ratbot-bench ping` prints [`WINDOW_START`] and [`WINDOW_END`]; ddsperf's ping prints a
 //! latency line with a count every second (the first, which holds discovery, is the start).
