@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 DEFAULT_KEYS = [
-    "cpu_us_per_msg", "ddsperf_cpu_us_per_msg", "cpu_ratio",
+    "cpu_us_per_msg", "ddsperf_cpu_us_per_msg", "ddsperf_cpu_drift", "cpu_ratio",
     "rtt_p50_us", "rtt_p99_us", "rtt_p50_ratio", "rtt_p99_ratio",
     "listener_cpu_us_per_msg", "listener_cpu_ratio", "listener_rtt_p50_us",
     "listener_rtt_p99_us", "listener_rtt_p50_ratio", "listener_rtt_p99_ratio",

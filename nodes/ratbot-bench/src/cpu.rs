@@ -41,6 +41,23 @@ impl Window {
         }
     }
 
+    /// A closed window of `us` microseconds per message (`None`: one that never closed).
+    #[cfg(test)]
+    pub fn with_us_per_msg(us: Option<f64>) -> Self {
+        let at = std::time::Instant::now();
+        match us {
+            Some(us) => Window {
+                first: Some(CpuSample { at, cpu_s: 0.0 }),
+                last: Some(CpuSample {
+                    at,
+                    cpu_s: us * 1e-6 * 1000.0,
+                }),
+                messages: 1000.0,
+            },
+            None => Window::default(),
+        }
+    }
+
     /// Microseconds of CPU per echoed message; `None` without a closed, non-empty window.
     pub fn us_per_msg(&self) -> Option<f64> {
         let (a, b) = (self.first?, self.last?);
@@ -116,10 +133,10 @@ fn follow(mut child: Child, mut on_line: impl FnMut(&str)) -> Result<Output> {
 }
 
 /// `{prefix}cpu_us_per_msg`, `ddsperf_cpu_us_per_msg` and `{prefix}cpu_ratio`, those
-/// that were measured.
-pub fn insert(m: &mut Metrics, prefix: &str, ours: &Window, ddsperf: Option<&Window>) {
+/// that were measured (`ddsperf`: its CPU per message, see `ddsperf::Baseline`).
+pub fn insert(m: &mut Metrics, prefix: &str, ours: &Window, ddsperf: Option<f64>) {
     let ours = ours.us_per_msg();
-    let theirs = ddsperf.and_then(Window::us_per_msg);
+    let theirs = ddsperf;
     if let Some(v) = ours {
         m.insert(format!("{prefix}cpu_us_per_msg"), v);
     }
@@ -220,11 +237,11 @@ mod tests {
             messages: 1000.0,
         };
         let mut m = Metrics::new();
-        insert(&mut m, "", &ours, Some(&theirs));
+        insert(&mut m, "", &ours, theirs.us_per_msg());
         assert!((m["cpu_us_per_msg"] - 200.0).abs() < 1e-6);
         assert!((m["ddsperf_cpu_us_per_msg"] - 100.0).abs() < 1e-6);
         assert!((m["cpu_ratio"] - 2.0).abs() < 1e-9);
-        insert(&mut m, "listener_", &theirs, Some(&theirs));
+        insert(&mut m, "listener_", &theirs, theirs.us_per_msg());
         assert!((m["listener_cpu_us_per_msg"] - 100.0).abs() < 1e-6);
         assert!((m["listener_cpu_ratio"] - 1.0).abs() < 1e-9);
         assert!(

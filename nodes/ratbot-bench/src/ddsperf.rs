@@ -66,6 +66,45 @@ pub fn run(
     Ok(Some((rtt, window)))
 }
 
+/// ddsperf's figures from the runs that bracket ours, one before our passes and one after:
+/// the mean of each, so that the machine's drift over our runs (its speed changes within
+/// minutes on a shared VM) falls on both sides of every ratio.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Baseline {
+    pub rtt: Summary,
+    pub cpu_us_per_msg: Option<f64>,
+    /// The last run's CPU per message over the first's: how far the machine moved.
+    pub cpu_drift: Option<f64>,
+}
+
+impl Baseline {
+    /// `None` without a run (ddsperf not installed).
+    pub fn of(runs: &[(Summary, cpu::Window)]) -> Option<Self> {
+        let n = runs.len() as f64;
+        if runs.is_empty() {
+            return None;
+        }
+        let mean = |f: fn(&Summary) -> f64| runs.iter().map(|(s, _)| f(s)).sum::<f64>() / n;
+        let cpus: Vec<f64> = runs.iter().filter_map(|(_, w)| w.us_per_msg()).collect();
+        let cpu_drift = match cpus.as_slice() {
+            [first, .., last] if *first > 0.0 => Some(last / first),
+            _ => None,
+        };
+        Some(Self {
+            rtt: Summary {
+                count: runs.iter().map(|(s, _)| s.count).sum(),
+                p50_us: mean(|s| s.p50_us),
+                p90_us: mean(|s| s.p90_us),
+                p99_us: mean(|s| s.p99_us),
+                max_us: runs.iter().map(|(s, _)| s.max_us).fold(0.0, f64::max),
+            },
+            cpu_us_per_msg: (!cpus.is_empty())
+                .then(|| cpus.iter().sum::<f64>() / cpus.len() as f64),
+            cpu_drift,
+        })
+    }
+}
+
 /// The pong count of a per-second latency line for `size`-byte samples (`... cnt N`).
 pub fn line_count(line: &str, size: usize) -> Option<usize> {
     if !line.contains(&format!(" size {size} mean ")) {
@@ -128,6 +167,47 @@ pub fn parse(text: &str, size: usize) -> Option<Summary> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn run(p50: f64, p99: f64, max: f64, cpu_us: Option<f64>) -> (Summary, cpu::Window) {
+        let s = Summary {
+            count: 1000,
+            p50_us: p50,
+            p90_us: p50,
+            p99_us: p99,
+            max_us: max,
+        };
+        (s, cpu::Window::with_us_per_msg(cpu_us))
+    }
+
+    #[test]
+    fn the_baseline_is_the_mean_of_the_bracketing_runs() {
+        let b = Baseline::of(&[
+            run(100.0, 300.0, 900.0, Some(40.0)),
+            run(120.0, 500.0, 700.0, Some(60.0)),
+        ])
+        .expect("two runs");
+        assert_eq!(b.rtt.p50_us, 110.0);
+        assert_eq!(b.rtt.p99_us, 400.0);
+        assert_eq!(b.rtt.max_us, 900.0);
+        assert_eq!(b.rtt.count, 2000);
+        assert!((b.cpu_us_per_msg.expect("cpu") - 50.0).abs() < 1e-9);
+        assert!((b.cpu_drift.expect("drift") - 1.5).abs() < 1e-9);
+
+        let one = Baseline::of(&[run(100.0, 300.0, 900.0, Some(40.0))]).expect("one run");
+        assert_eq!(one.rtt.p50_us, 100.0);
+        assert!((one.cpu_us_per_msg.expect("cpu") - 40.0).abs() < 1e-9);
+        assert_eq!(one.cpu_drift, None);
+
+        // A run whose CPU window never closed counts for the round trip only.
+        let half = Baseline::of(&[
+            run(100.0, 300.0, 900.0, None),
+            run(120.0, 500.0, 700.0, Some(60.0)),
+        ])
+        .expect("two runs");
+        assert!((half.cpu_us_per_msg.expect("cpu") - 60.0).abs() < 1e-9);
+        assert_eq!(half.cpu_drift, None);
+        assert!(Baseline::of(&[]).is_none());
+    }
 
     #[test]
     fn parses_and_doubles() {

@@ -94,7 +94,11 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     m.insert("load1_start".into(), load1());
     let mut rss: Vec<f64> = Vec::new();
 
-    // 1. Round trip through the node runtime, once per way of handling the samples.
+    // 1. ddsperf, same size and rate, same namespace, before our passes (and after them).
+    let mut baseline_runs = Vec::new();
+    baseline_runs.extend(ddsperf_pass(o, rt)?);
+
+    // 2. Round trip through the node runtime, once per way of handling the samples.
     let launch = Launch {
         bin_dir: &o.bin_dir,
         domain: o.domain,
@@ -107,33 +111,34 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
         pong_cpus.push((prefix, pong_cpu));
     }
 
-    // 2. ddsperf, same size and rate, same namespace.
-    let mut ddsperf_cpu = None;
-    if o.ddsperf {
-        match ddsperf::run(o.domain, 500.0, IMU_BYTES, o.duration + o.warmup, rt)? {
-            Some((d, window)) => {
-                ddsperf_cpu = Some(window);
-                m.insert("ddsperf_rtt_p50_us".into(), d.p50_us);
-                m.insert("ddsperf_rtt_p90_us".into(), d.p90_us);
-                m.insert("ddsperf_rtt_p99_us".into(), d.p99_us);
-                m.insert("ddsperf_rtt_max_us".into(), d.max_us);
-                for (_, prefix) in HANDLERS {
-                    if let Some(p50) = m.get(&format!("{prefix}rtt_p50_us")).copied() {
-                        m.insert(format!("{prefix}rtt_p50_ratio"), p50 / d.p50_us);
-                    }
-                    if let Some(p99) = m.get(&format!("{prefix}rtt_p99_us")).copied() {
-                        m.insert(format!("{prefix}rtt_p99_ratio"), p99 / d.p99_us);
-                    }
+    baseline_runs.extend(ddsperf_pass(o, rt)?);
+    let baseline = ddsperf::Baseline::of(&baseline_runs);
+    match &baseline {
+        Some(b) => {
+            m.insert("ddsperf_rtt_p50_us".into(), b.rtt.p50_us);
+            m.insert("ddsperf_rtt_p90_us".into(), b.rtt.p90_us);
+            m.insert("ddsperf_rtt_p99_us".into(), b.rtt.p99_us);
+            m.insert("ddsperf_rtt_max_us".into(), b.rtt.max_us);
+            if let Some(d) = b.cpu_drift {
+                m.insert("ddsperf_cpu_drift".into(), d);
+            }
+            for (_, prefix) in HANDLERS {
+                if let Some(p50) = m.get(&format!("{prefix}rtt_p50_us")).copied() {
+                    m.insert(format!("{prefix}rtt_p50_ratio"), p50 / b.rtt.p50_us);
+                }
+                if let Some(p99) = m.get(&format!("{prefix}rtt_p99_us")).copied() {
+                    m.insert(format!("{prefix}rtt_p99_ratio"), p99 / b.rtt.p99_us);
                 }
             }
-            None => eprintln!(
-                "ratbot-bench: ddsperf not installed (apt-get install cyclonedds-tools); skipping it"
-            ),
         }
+        None if o.ddsperf => eprintln!(
+            "ratbot-bench: ddsperf not installed (apt-get install cyclonedds-tools); skipping it"
+        ),
+        None => {}
     }
-
+    let ddsperf_cpu = baseline.as_ref().and_then(|b| b.cpu_us_per_msg);
     for (prefix, pong_cpu) in &pong_cpus {
-        cpu::insert(&mut m, prefix, pong_cpu, ddsperf_cpu.as_ref());
+        cpu::insert(&mut m, prefix, pong_cpu, ddsperf_cpu);
     }
 
     // 3. The chain at each rate.
@@ -147,6 +152,14 @@ fn run_config(o: &SuiteOpts, rt: Option<u8>) -> Result<Metrics> {
     m.insert("max_rss_mb".into(), rss.iter().copied().fold(0.0, f64::max));
     m.insert("load1_end".into(), load1());
     Ok(m)
+}
+
+/// One `ddsperf` ping/pong run like ours, if ddsperf is wanted and installed.
+fn ddsperf_pass(o: &SuiteOpts, rt: Option<u8>) -> Result<Option<(Summary, cpu::Window)>> {
+    if !o.ddsperf {
+        return Ok(None);
+    }
+    ddsperf::run(o.domain, 500.0, IMU_BYTES, o.duration + o.warmup, rt)
 }
 
 /// One ping/pong run, both with `--handler` as given: the ping's keys and the pong's CPU

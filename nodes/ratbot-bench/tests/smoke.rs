@@ -101,7 +101,8 @@ fn quick_suite_prints_sane_numbers() {
         }
     }
     assert!(kv["rtt_p50_us"] <= kv["rtt_p99_us"]);
-    // CPU counts in 10 ms ticks: a 1 s window may hold none of ddsperf's.
+    // Where a process's CPU clock cannot be read, CPU counts in 10 ms ticks, and a 1 s
+    // window may hold none of ddsperf's.
     let counted = |k: &str| {
         let v = kv.get(k).copied().unwrap_or(f64::NAN);
         assert!(v.is_finite() && v >= 0.0, "{k} = {v} in: {last}");
@@ -116,6 +117,13 @@ fn quick_suite_prints_sane_numbers() {
         positive("listener_rtt_p50_ratio");
         positive("inline_rtt_p50_ratio");
         counted("ddsperf_cpu_us_per_msg");
+        // ddsperf runs before and after our passes; the drift needs both CPU windows.
+        if let Some(d) = kv.get("ddsperf_cpu_drift") {
+            assert!(
+                d.is_finite() && *d > 0.0,
+                "ddsperf_cpu_drift = {d} in: {last}"
+            );
+        }
     } else {
         eprintln!("ddsperf not installed (apt-get install cyclonedds-tools): its part was skipped");
         assert!(stderr.contains("ddsperf not installed"), "{stderr}");
