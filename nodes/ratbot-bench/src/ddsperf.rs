@@ -67,7 +67,7 @@ pub fn run(
 }
 
 /// ddsperf's figures from the runs that bracket ours, one before our passes and one after:
-/// the mean of each, so that the machine's drift over our runs (its speed changes within
+/// the mean of each (of the maxima, the larger), so that the machine's drift over our runs (its speed changes within
 /// minutes on a shared VM) falls on both sides of every ratio.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Baseline {

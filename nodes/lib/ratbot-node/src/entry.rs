@@ -26,7 +26,8 @@ where
     run_on(&runtime, main)
 }
 
-/// [`run`] on a runtime the caller built (a benchmark comparing flavours).
+/// [`run`] on a runtime the caller built (a benchmark comparing flavours; on a
+/// multi-thread runtime `main` runs on one of its workers).
 pub fn run_on<F>(runtime: &tokio::runtime::Runtime, main: F) -> F::Output
 where
     F: Future + Send + 'static,
