@@ -28,6 +28,9 @@ Checks (each failure is printed as `FAIL <check>: <why>`, exit 1 if any failed):
                       (skipped with --no-rosout)
   wire.rtps_encap     (skip with --no-sniff) every user-data RTPS DATA payload seen on
                       lo, from either implementation, has a CDR/XCDR1 encapsulation id
+  wire.coalesced      (skip with --no-sniff) our nodes send the topics of one cycle in one
+                      datagram per reader (rt/gait/state and rt/joint_commands of the gait),
+                      which the echo checks above decoded on the Cyclone side
 """
 
 import argparse
@@ -248,6 +251,10 @@ def wait_until(pred: Callable[[], bool], timeout: float, step: float = 0.05) -> 
 # Optional RTPS sniffer (AF_PACKET on lo; needs root, i.e. inside netns-run as root)
 # ---------------------------------------------------------------------------
 
+# RustDDS's RTPS vendor id, as it writes it in every message header.
+RUSTDDS_VENDOR = "0112"
+
+
 class Sniffer:
     """Records the encapsulation id of every user-data RTPS DATA payload on lo."""
 
@@ -262,6 +269,8 @@ class Sniffer:
         self.lock = threading.Lock()
         # (vendor id hex, writer entity kind hex, encapsulation hex) -> count
         self.seen: Dict[tuple, int] = {}
+        # vendor id hex -> datagrams carrying user DATA of two or more writers
+        self.multi_writer: Dict[str, int] = {}
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
@@ -292,6 +301,7 @@ class Sniffer:
         if len(payload) < 20 or payload[:4] != b"RTPS":
             return
         vendor = payload[6:8].hex()
+        writers = set()
         off = 20
         while off + 4 <= len(payload):
             sid, flags = payload[off], payload[off + 1]
@@ -303,6 +313,8 @@ class Sniffer:
                 writer_id = body[8:12]
                 kind = writer_id[3]
                 user_defined = (kind & 0xC0) == 0x00
+                if user_defined:
+                    writers.add(payload[8:20] + writer_id)
                 p = 4 + octets_to_iqos
                 if flags & 0x02:  # inline QoS: skip the parameter list
                     while p + 4 <= len(body):
@@ -317,6 +329,9 @@ class Sniffer:
             if length == 0:
                 break
             off += 4 + length
+        if len(writers) >= 2:
+            with self.lock:
+                self.multi_writer[vendor] = self.multi_writer.get(vendor, 0) + 1
 
     def close(self) -> None:
         self.stop.set()
@@ -565,6 +580,12 @@ def main() -> int:
         else:
             rep.check("wire.rtps_encap", not bad and len(vendors) >= 2,
                       f"non-XCDR1 encapsulation or one vendor only: {summary}", summary)
+        multi = dict(sniffer.multi_writer)
+        ours = multi.get(RUSTDDS_VENDOR, 0)
+        rep.check("wire.coalesced", ours > 0,
+                  f"no datagram from vendor {RUSTDDS_VENDOR} carried DATA of two writers "
+                  f"(by vendor: {multi})", f"{ours} datagrams from vendor {RUSTDDS_VENDOR} "
+                  f"carried DATA of two or more writers (by vendor: {multi})")
 
     col.stop.set()
     col.thread.join(timeout=1)

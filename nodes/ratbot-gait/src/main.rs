@@ -151,13 +151,16 @@ async fn node_main() -> Result<()> {
                     log.record(&tick);
                 }
                 let dt = period * (1 + tick.missed) as f64;
-                for step in gait.tick(dt) {
-                    state_pub.publish_or_warn(step.state);
-                    match step.joints {
-                        Ok(j) => joints_pub.publish_or_warn(j),
-                        Err(e) => tracing::error!("no leg targets this step: {e}"),
+                // One datagram per reader a tick, not one per topic and reader.
+                ratbot_node::coalesce(|| {
+                    for step in gait.tick(dt) {
+                        state_pub.publish_or_warn(step.state);
+                        match step.joints {
+                            Ok(j) => joints_pub.publish_or_warn(j),
+                            Err(e) => tracing::error!("no leg targets this step: {e}"),
+                        }
                     }
-                }
+                });
                 mirror.flush_due(&node);
                 report::lease_events(&diag, &mut gait);
                 if status_due.due() {

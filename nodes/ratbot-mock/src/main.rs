@@ -207,22 +207,25 @@ async fn node_main() -> Result<()> {
                 }
                 let Some(out) = out else { continue };
                 let t = stamp(out.time);
-                joints_pub.publish_or_warn(convert::joint_states(&out, t));
-                if faults.imu_dropped(out.time) {
-                    imu_withheld += 1;
-                } else {
-                    let extra = faults.at(out.time).extra_imu_noise;
-                    imu_pub.publish_or_warn(convert::imu(&out, &params, extra, t));
-                }
-                // The trunk's pose: the twin's own (x, y, height), the reduced model's walked x.
-                let trunk = sim.trunk_pose(&out, model.stance_height);
-                let mut odom = convert::odometry(&out, model.stance_height, t);
-                let p = trunk.translation.vector;
-                (odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z) = (p.x, p.y, p.z);
-                odom_pub.publish_or_warn(odom);
-                if let Some(v) = viz.as_mut() {
-                    v.publish(&out, &trunk, t);
-                }
+                // One datagram per reader a step (the recorder takes every topic).
+                ratbot_node::coalesce(|| {
+                    joints_pub.publish_or_warn(convert::joint_states(&out, t));
+                    if faults.imu_dropped(out.time) {
+                        imu_withheld += 1;
+                    } else {
+                        let extra = faults.at(out.time).extra_imu_noise;
+                        imu_pub.publish_or_warn(convert::imu(&out, &params, extra, t));
+                    }
+                    // The trunk's pose: the twin's own (x, y, height), the reduced model's walked x.
+                    let trunk = sim.trunk_pose(&out, model.stance_height);
+                    let mut odom = convert::odometry(&out, model.stance_height, t);
+                    let p = trunk.translation.vector;
+                    (odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z) = (p.x, p.y, p.z);
+                    odom_pub.publish_or_warn(odom);
+                    if let Some(v) = viz.as_mut() {
+                        v.publish(&out, &trunk, t);
+                    }
+                });
 
                 if status_due.due() {
                     let stats = rate.stats();

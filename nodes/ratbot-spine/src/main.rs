@@ -138,12 +138,15 @@ async fn node_main() -> Result<()> {
                         let _ = diag.publish([Status::error("balance", &e.to_string())]);
                     }
                     answered += 1;
-                    if let Err(e) = state_pub.publish(step.state) {
-                        tracing::warn!("{e}");
-                    }
-                    if let Err(e) = joint_pub.publish(step.joint) {
-                        tracing::warn!("{e}");
-                    }
+                    // One datagram per reader (the recorder takes both), not one per topic.
+                    ratbot_node::coalesce(|| {
+                        if let Err(e) = state_pub.publish(step.state) {
+                            tracing::warn!("{e}");
+                        }
+                        if let Err(e) = joint_pub.publish(step.joint) {
+                            tracing::warn!("{e}");
+                        }
+                    });
                 }
                 Err(e) => {
                     if let Some(held) = bad_states.ready() {

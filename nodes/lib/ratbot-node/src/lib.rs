@@ -55,7 +55,7 @@ pub use listener::Listener;
 pub use names::{NodeArgs, parse_cli};
 pub use node::{NodeBuilder, RatNode};
 pub use params::{ParamChange, ParamDecl, ParamMirror, Params};
-pub use pubsub::{AckedPublisher, TypedPublisher, TypedSubscription};
+pub use pubsub::{AckedPublisher, TypedPublisher, TypedSubscription, coalesce};
 pub use rate::{BlockingRate, Every, Rate, Tick, TickLog};
 pub use rosout::init_logging;
 pub use shutdown::Shutdown;

@@ -21,6 +21,21 @@ use crate::error::{NodeError, Result};
 /// Minimum interval between two "undecodable sample" warnings of one subscription.
 pub const BAD_SAMPLE_WARN_INTERVAL: Duration = Duration::from_secs(1);
 
+/// Runs `f` and sends what its publishes wrote as one datagram per reader address, at
+/// its end, instead of one per sample and reader when each is published.
+///
+/// For a loop that publishes several topics each cycle to the same readers (the gait's
+/// `/gait/state` and `/joint_commands` both go to the recorder, the mock robot and
+/// Foxglove): each reader process takes one datagram and one wake-up a cycle, and the
+/// publisher makes one `sendto` per reader address instead of one per topic. Only
+/// samples rustdds sends from the publishing thread are held back (not fragmented ones,
+/// nor secured writers' samples). A coalesced datagram that meets a full socket is lost
+/// as a datagram lost on the network: reliable readers get it again through the
+/// protocol's repair, best-effort ones do not. Nested calls join the outer one.
+pub fn coalesce<R>(f: impl FnOnce() -> R) -> R {
+    rustdds::coalesce_sends(f)
+}
+
 /// A publisher that can wait until its reliable readers have acknowledged what it wrote,
 /// for a one-shot command from a short-lived tool (`ratbot-ctl gait`): exiting right
 /// after the write loses a sample that still needs a repair (a lossy link, or a secured

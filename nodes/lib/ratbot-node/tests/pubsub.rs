@@ -465,3 +465,66 @@ async fn inline_task_runs_where_it_is_woken() {
     assert!(suicidal.is_finished());
     assert_eq!(suicidal.await.err(), Some(InlineError::Aborted));
 }
+
+/// Two topics published in one `coalesce` a cycle reach a rustdds reader in one
+/// datagram (rustdds patch 22's test shows that they share it): every sample of both
+/// arrives, decoded, in order.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn coalesced_topics_all_arrive_in_order() {
+    require_netns();
+    let mut a = node("coalescing_talker", domains::PUBSUB_COALESCED);
+    let mut b = node("coalesced_listener", domains::PUBSUB_COALESCED);
+    let pa = a
+        .publisher_typed::<Good>("/first", good_type(), qos::reliable())
+        .unwrap();
+    let pb = a
+        .publisher_typed::<Good>("/second", good_type(), qos::reliable())
+        .unwrap();
+    let sa = b
+        .subscription_typed::<Good>("/first", good_type(), qos::reliable())
+        .unwrap();
+    let sb = b
+        .subscription_typed::<Good>("/second", good_type(), qos::reliable())
+        .unwrap();
+    let hello = |i| Good {
+        seq: i,
+        sent_ns: 0,
+        text: "hello".into(),
+    };
+    publish_until_received(&pa, &sa, hello).await;
+    publish_until_received(&pb, &sb, hello).await;
+    // Let the repair of anything sent before the match settle, then drain.
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    while sa.try_recv().is_some() {}
+    while sb.try_recv().is_some() {}
+
+    const CYCLES: u64 = 100;
+    for seq in 0..CYCLES {
+        ratbot_node::coalesce(|| {
+            pa.publish(Good {
+                seq,
+                sent_ns: 1,
+                text: "first".into(),
+            })
+            .unwrap();
+            pb.publish(Good {
+                seq,
+                sent_ns: 2,
+                text: "second".repeat(1 + seq as usize % 7),
+            })
+            .unwrap();
+        });
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    for seq in 0..CYCLES {
+        let (m, _) = tokio::time::timeout(Duration::from_secs(5), sa.recv())
+            .await
+            .expect("a /first sample");
+        assert_eq!((m.seq, m.sent_ns, m.text.as_str()), (seq, 1, "first"));
+        let (m, _) = tokio::time::timeout(Duration::from_secs(5), sb.recv())
+            .await
+            .expect("a /second sample");
+        assert_eq!((m.seq, m.sent_ns), (seq, 2));
+        assert_eq!(m.text, "second".repeat(1 + seq as usize % 7));
+    }
+}

@@ -65,6 +65,7 @@ domains! {
     PUBSUB_PARAM_SERVICE = 103, 1;
     PUBSUB_LISTENER = 104, 1;
     PUBSUB_INLINE = 105, 1;
+    PUBSUB_COALESCED = 108, 1;
     // nodes/lib/ratbot-node/tests/event_loop.rs
     PUBSUB_EVENT_LOOP = 106, 1;
     PUBSUB_EVENT_LOOP_FLOOD = 107, 1;
