@@ -31,7 +31,9 @@ pub const BAD_SAMPLE_WARN_INTERVAL: Duration = Duration::from_secs(1);
 /// samples rustdds sends from the publishing thread are held back (not fragmented ones,
 /// nor secured writers' samples). A coalesced datagram that meets a full socket is lost
 /// as a datagram lost on the network: reliable readers get it again through the
-/// protocol's repair, best-effort ones do not. Nested calls join the outer one.
+/// protocol's repair, best-effort ones do not. A topic that publishes twice in one call
+/// should stay small: a fragmented second sample leaves at once and can overtake the
+/// first. Nested calls join the outer one.
 pub fn coalesce<R>(f: impl FnOnce() -> R) -> R {
     rustdds::coalesce_sends(f)
 }
