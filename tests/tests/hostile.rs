@@ -225,8 +225,12 @@ async fn a_command_flood_keeps_rates_and_memory() {
     let (_, _, _, quiet_ticks, quiet_answers, ..) = phases[0];
     for (phase, _, _, ticks, answers, g0, g1, s0, s1) in &phases[1..] {
         // Memory: a flood may cost some allocator slack, not the ~1 KB per command it
-        // used to (23 MB in the gait, 43 MB in the spine for 26,400 commands).
-        const BOUND: f64 = 4.0 * MB;
+        // used to (23 MB in the gait, 43 MB in the spine for 26,400 commands). Since the
+        // DDS event loop runs on the node's runtime and moves out under a flood, the
+        // slack comes once, in one of the two flood phases, and at 11,000-13,500
+        // commands a second it reached 3.4-4.0 MB in the spine at f26292d (3 runs,
+        // 2026-12-24) and 4.6 MB in a CI run.
+        const BOUND: f64 = 8.0 * MB;
         let (dg, ds) = (*g1 as f64 - *g0 as f64, *s1 as f64 - *s0 as f64);
         assert!(
             dg < BOUND,
