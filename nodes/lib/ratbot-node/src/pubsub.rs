@@ -25,9 +25,9 @@ pub const BAD_SAMPLE_WARN_INTERVAL: Duration = Duration::from_secs(1);
 /// its end, instead of one per sample and reader when each is published.
 ///
 /// For a loop that publishes several topics each cycle to the same readers (the gait's
-/// `/gait/state` and `/joint_commands` both go to the recorder, the mock robot and
-/// Foxglove): each reader process takes one datagram and one wake-up a cycle, and the
-/// publisher makes one `sendto` per reader address instead of one per topic. Only
+/// `/gait/state` and `/joint_commands` both go to the recorder and to Foxglove): each
+/// reader process takes one datagram and one wake-up a cycle, and the publisher makes
+/// one `sendto` per reader address instead of one per topic. Only
 /// samples rustdds sends from the publishing thread are held back (not fragmented ones,
 /// nor secured writers' samples). A coalesced datagram that meets a full socket is lost
 /// as a datagram lost on the network: reliable readers get it again through the
