@@ -133,10 +133,9 @@ fn follow(mut child: Child, mut on_line: impl FnMut(&str)) -> Result<Output> {
 }
 
 /// `{prefix}cpu_us_per_msg`, `ddsperf_cpu_us_per_msg` and `{prefix}cpu_ratio`, those
-/// that were measured (`ddsperf`: its CPU per message, see `ddsperf::Baseline`).
-pub fn insert(m: &mut Metrics, prefix: &str, ours: &Window, ddsperf: Option<f64>) {
+/// that were measured (`theirs`: ddsperf's CPU per message, see `ddsperf::Baseline`).
+pub fn insert(m: &mut Metrics, prefix: &str, ours: &Window, theirs: Option<f64>) {
     let ours = ours.us_per_msg();
-    let theirs = ddsperf;
     if let Some(v) = ours {
         m.insert(format!("{prefix}cpu_us_per_msg"), v);
     }
