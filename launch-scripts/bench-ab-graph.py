@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Both builds' node graphs at once: CPU of each node, after over before.
+"""Both builds' node graphs at once: CPU and peak RSS of each node, after over before.
 
 usage: bench-ab-graph.py --before DIR --after DIR [--graph main|chain] [--rounds N]
                          [--seconds S] [--warmup S] [--rate HZ] [--domains A,B]
@@ -18,7 +18,8 @@ Graphs (binaries from each DIR, a `target/release`):
          pass of ratbot-bench run
 
 Prints a line per round and, per node, the median and range of the per-round ratios
-and the ratio of the sums. The same build on both sides (an A/A run) shows the noise.
+and the ratio of the sums, and each build's median peak RSS (VmHWM at the end of the
+measured seconds). The same build on both sides (an A/A run) shows the noise.
 """
 import argparse
 import ctypes
@@ -42,6 +43,17 @@ def cpu_seconds(pid):
         return time.clock_gettime(clock.value)
     except OSError:
         return None
+
+
+def peak_rss_mb(pid):
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
 
 
 def graph_commands(graph, bin_dir, rate, bag_dir):
@@ -82,16 +94,18 @@ def stop(procs):
 
 
 def measure(procs, seconds):
-    """CPU seconds of each process over `seconds`, or an error naming a dead node."""
+    """CPU seconds and peak RSS (MB) of each process over `seconds`, or an error naming
+    a dead node."""
     first = {name: cpu_seconds(p.pid) for name, p in procs}
     time.sleep(seconds)
-    out = {}
+    out, rss = {}, {}
     for name, p in procs:
         last = cpu_seconds(p.pid)
+        rss[name] = peak_rss_mb(p.pid)
         if p.poll() is not None or first[name] is None or last is None:
-            return None, f"{name} exited (status {p.returncode}) or its CPU clock is unreadable"
+            return None, None, f"{name} exited (status {p.returncode}) or its CPU clock is unreadable"
         out[name] = last - first[name]
-    return out, None
+    return out, rss, None
 
 
 def main():
@@ -116,6 +130,7 @@ def main():
     print(f"bench-ab-graph: graph {a.graph}, {a.rounds} rounds of {a.seconds:g} s, "
           f"load before: {open('/proc/loadavg').read().strip()}", flush=True)
     ratios, sums = {}, {"before": {}, "after": {}}
+    peaks = {"before": {}, "after": {}}
     for i in range(1, a.rounds + 1):
         order = ["before", "after"] if i % 2 else ["after", "before"]
         with tempfile.TemporaryDirectory() as bags:
@@ -129,7 +144,7 @@ def main():
                                          domains[0] if build == "before" else domains[1])
                 time.sleep(a.warmup)
                 tagged = [(f"{b}:{n}", p) for b in ("before", "after") for n, p in procs[b]]
-                cpu, err = measure(tagged, a.seconds)
+                cpu, rss, err = measure(tagged, a.seconds)
             finally:
                 for build in procs:
                     stop(procs[build])
@@ -141,6 +156,9 @@ def main():
             b, f = cpu[f"before:{name}"], cpu[f"after:{name}"]
             sums["before"][name] = sums["before"].get(name, 0.0) + b
             sums["after"][name] = sums["after"].get(name, 0.0) + f
+            for build in ("before", "after"):
+                if rss[f"{build}:{name}"] is not None:
+                    peaks[build].setdefault(name, []).append(rss[f"{build}:{name}"])
             if b > 0:
                 ratios.setdefault(name, []).append(f / b)
                 parts.append(f"{name} {b * 1e3:.0f} -> {f * 1e3:.0f} ms ({f / b:.2f})")
@@ -150,11 +168,13 @@ def main():
     if not ratios:
         sys.exit("bench-ab-graph: no round completed")
     print("node      median  range        sum ratio   (after/before CPU, "
-          f"{len(next(iter(ratios.values())))} rounds)")
+          f"{len(next(iter(ratios.values())))} rounds)   peak RSS MB before -> after")
     for name, rs in ratios.items():
         total = sums["after"][name] / sums["before"][name]
+        mb = [statistics.median(peaks[b][name]) if peaks[b].get(name) else float("nan")
+              for b in ("before", "after")]
         print(f"{name:<9} {statistics.median(rs):6.2f}  {min(rs):.2f}-{max(rs):.2f}  "
-              f"{total:9.2f}")
+              f"{total:9.2f}   {mb[0]:.1f} -> {mb[1]:.1f}")
 
 
 if __name__ == "__main__":

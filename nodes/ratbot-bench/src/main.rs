@@ -133,6 +133,8 @@ fn main() -> Result<()> {
         // The suite only starts processes; it needs no runtime of its own.
         return run_suite(cli.cmd);
     }
+    // As `ratbot_node::run` does, so the chain consumer's RSS compares with the nodes'.
+    ratbot_node::malloc::one_arena();
     let rt = match cli.runtime {
         Flavor::CurrentThread => tokio::runtime::Builder::new_current_thread(),
         Flavor::MultiThread => tokio::runtime::Builder::new_multi_thread(),

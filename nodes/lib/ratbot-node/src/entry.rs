@@ -10,7 +10,8 @@
 use std::future::Future;
 
 /// Runs `main` to completion as a task on a new current-thread runtime (I/O and time
-/// enabled), the thread's only long-running job besides the DDS event loop.
+/// enabled), the thread's only long-running job besides the DDS event loop. Limits the
+/// process to one malloc arena first ([`crate::malloc::one_arena`]).
 ///
 /// A panic in `main` resumes on the caller's thread, so it ends the process as it would
 /// in `block_on`. Like `#[tokio::main]`, this panics if the runtime cannot be built.
@@ -19,6 +20,7 @@ where
     F: Future + Send + 'static,
     F::Output: Send + 'static,
 {
+    crate::malloc::one_arena();
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()

@@ -30,6 +30,7 @@ pub mod event_loop;
 mod exclusive;
 pub mod inline;
 pub mod listener;
+pub mod malloc;
 pub mod names;
 pub mod node;
 pub mod params;
