@@ -4,7 +4,8 @@
 //! every arena keeps the pages it has touched. In a node that is rustdds's discovery
 //! thread (and its event-loop thread where it has one) at about 2 MB of resident memory
 //! apiece: `ratbot-gait` at 200 Hz peaked at 19.3-19.5 MB RSS with glibc's default and at
-//! 15.4-16.3 MB with one arena (`MALLOC_ARENA_MAX=1`, 2026-12-24). A node's threads rarely
+//! 15.4-16.3 MB with one arena (`MALLOC_ARENA_MAX=1`, next to `ratbot-spine`, `VmHWM`
+//! after 5 s, 2026-12-24; ratbot-node's README). A node's threads rarely
 //! allocate at the same moment, and most small allocations come from the thread's cache
 //! without taking the arena's lock, so sharing one arena costs no measurable CPU.
 
